@@ -1,0 +1,54 @@
+"""The ``flexdyn`` command: a thin layer over the public API.
+
+Each subcommand is a module of this package (``validate``, ``modes``, ``static``, ``run``,
+``study``) with ``add_parser(subparsers)`` and ``run(args) -> int``. Errors that flexdyn raises on
+purpose are printed as one clear message with exit code 2; anything else is a bug and keeps its
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from flexdyn import __version__
+from flexdyn.errors import FlexdynError
+
+SUBCOMMANDS = ("validate", "modes", "static", "run", "study")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="flexdyn",
+        description="Elastic deviation of manipulators from their rigid-body path (KED and nonlinear FE).",
+    )
+    parser.add_argument("--version", action="version", version=f"flexdyn {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in SUBCOMMANDS:
+        try:
+            module = importlib.import_module(f"flexdyn.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"flexdyn.cli.{name}":
+                continue  # subcommand not built yet
+            raise
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args))
+    except FlexdynError as exc:
+        print(f"flexdyn {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except FileNotFoundError as exc:
+        print(f"flexdyn {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
