@@ -1,0 +1,86 @@
+"""Eigen-solutions and factorisations of the frozen structure, dense or sparse."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from flexdyn.errors import SolverError
+from flexdyn.ked.system import Matrix
+
+FloatArray = NDArray[np.float64]
+
+#: below this DOF count sparse matrices are densified and solved with LAPACK
+DENSE_LIMIT = 2000
+#: eigenvalues omega^2 above -NEG_TOL * max(omega^2) count as round-off of a zero mode
+NEG_TOL = 1e-10
+
+__all__ = ["modes", "factorize", "dense", "DENSE_LIMIT"]
+
+
+def dense(A: Matrix) -> FloatArray:
+    if sp.issparse(A):
+        return np.asarray(A.toarray(), dtype=float)
+    return np.asarray(A, dtype=float)
+
+
+def modes(M: Matrix, K: Matrix, n_modes: int, *, where: str = "") -> tuple[FloatArray, FloatArray]:
+    """Lowest ``n_modes`` modes of ``K phi = omega^2 M phi``.
+
+    Returns
+    -------
+    omega : (n_modes,) rad/s, ascending
+    phi : (n_dof, n_modes), mass-normalised (``phi.T M phi = I``)
+
+    Raises
+    ------
+    SolverError
+        If ``M`` is not positive definite or ``K`` has a clearly negative eigenvalue.
+    """
+    n = M.shape[0]
+    try:
+        if n <= DENSE_LIMIT or not sp.issparse(K):
+            subset = None if n_modes >= n else (0, n_modes - 1)
+            lam, phi = sla.eigh(dense(K), dense(M), subset_by_index=subset, check_finite=False)
+        else:
+            lam, phi = spla.eigsh(K.tocsc(), k=n_modes, M=M.tocsc(), sigma=0.0, which="LM")
+            order = np.argsort(lam)
+            lam, phi = lam[order], phi[:, order]
+            norms = np.sqrt(np.einsum("ij,ij->j", phi, M @ phi))
+            phi = phi / norms
+    except (np.linalg.LinAlgError, sla.LinAlgError, ValueError) as exc:
+        raise SolverError(f"eigen-solution of the frozen structure failed ({exc}); is M positive definite?", where=[where] if where else []) from exc
+    scale = max(float(np.max(np.abs(lam))), 1e-300)
+    if lam[0] < -NEG_TOL * scale:
+        raise SolverError(
+            f"the frozen structure has a negative eigenvalue omega^2 = {lam[0]:.6g} rad^2/s^2 "
+            "(K is not positive semi-definite)",
+            where=[where] if where else [],
+        )
+    omega = np.sqrt(np.clip(lam, 0.0, None))
+    return omega, np.ascontiguousarray(phi)
+
+
+def factorize(A: Matrix, *, name: str, where: str = "") -> Callable[[FloatArray], FloatArray]:
+    """A solve function for the symmetric positive definite ``A`` (Cholesky, or sparse LU)."""
+    n = A.shape[0]
+    if sp.issparse(A) and n > DENSE_LIMIT:
+        try:
+            lu = spla.splu(A.tocsc())
+        except RuntimeError as exc:
+            raise SolverError(f"{name} is singular ({exc})", where=[where] if where else []) from exc
+        return lambda b: np.asarray(lu.solve(b), dtype=float)
+    try:
+        cf = sla.cho_factor(dense(A), lower=False, check_finite=False)
+    except (np.linalg.LinAlgError, sla.LinAlgError) as exc:
+        raise SolverError(
+            f"{name} is not positive definite ({exc}): the structure is not held (free rigid-body "
+            "mode) or a matrix is wrong",
+            where=[where] if where else [],
+        ) from exc
+    return lambda b: sla.cho_solve(cf, b, check_finite=False)

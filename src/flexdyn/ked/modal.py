@@ -1,0 +1,284 @@
+"""Modal superposition with piecewise-exact Duhamel steps (seed 000, DESIGN.md 3.5).
+
+On a segment the structure is frozen: ``M z'' + C z' + K z = P`` with constant ``M``, ``K``,
+``P`` and modal damping. With the mass-normalised modes ``phi_n`` (``phi^T M phi = I``,
+``phi^T K phi = diag(omega^2)``) each modal coordinate ``eta_n`` obeys
+
+    eta'' + 2 zeta omega eta' + omega^2 eta = p,        p = phi_n^T P,
+
+whose solution after a time ``tau`` into the segment is exact for any ``omega tau``:
+
+    eta(tau)  = e (c + zeta omega s) eta0 + e s eta0' + D p
+    eta'(tau) = -omega^2 e s eta0 + e (c - zeta omega s) eta0' + e s p
+
+with ``omega_d = omega sqrt(1 - zeta^2)``, ``e = exp(-zeta omega tau)``, ``c = cos(omega_d tau)``,
+``s = sin(omega_d tau) / omega_d`` and ``D = (1 - e (c + zeta omega s)) / omega^2`` (the step
+response). For ``zeta = 0`` this is the recursion of DESIGN.md 3.5 (the seed's Eq. 18, with its
+velocity line corrected: ``eta0' cos - omega eta0 sin + (p/omega) sin``). ``s`` is evaluated as
+``tau sinc(omega_d tau / pi)`` and ``D`` by its Taylor series when ``omega tau < 0.5``, so the
+update stays exact to round-off as ``omega tau -> 0`` (very stiff or nearly free modes, tiny
+segments), including ``omega = 0``.
+
+At each segment start where the modes changed, the state is projected onto the new modes,
+``eta0 = phi^T M q0`` and ``eta0' = phi^T M q0'``, and mapped back by ``q = phi eta``. With all
+modes kept, ``phi phi^T M = I`` and the projection loses nothing: the solver then integrates the
+piecewise-constant system exactly (to round-off). Where the matrices are unchanged, the modal
+coordinates simply carry over.
+
+Truncation and the static correction (mode-acceleration method)
+---------------------------------------------------------------
+Keeping the ``m`` lowest modes drops the others entirely. With ``static_correction=True`` the
+dropped modes are instead taken to respond quasi-statically to the segment's load:
+
+    q(t) = sum_{n <= m} phi_n eta_n(t) + (K^-1 - sum_{n <= m} phi_n phi_n^T / omega_n^2) P.
+
+The added term is M-orthogonal to the kept modes, so the projection at the next segment start
+discards it and it is rebuilt from the new load. It is exact for the static part of the dropped
+modes (a slow load, gravity, the sag of a payload) and adds nothing to the velocity and the
+acceleration; what remains missing is only the dropped modes' own vibration. It costs one
+Cholesky factorisation of ``K`` per changed segment.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexdyn.errors import ModelError
+from flexdyn.ked.base import KedSolver
+from flexdyn.ked.linalg import factorize, modes
+from flexdyn.ked.system import Matrix, SegmentMatrices, same_matrix
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["duhamel_coefficients", "ramp_coefficients", "ModalDuhamel"]
+
+#: below this omega*tau the step response D is summed as a Taylor series
+_SERIES_LIMIT = 0.5
+_SERIES_TERMS = 20
+
+
+_TABLES: dict[tuple[bytes, tuple[int, ...], int], FloatArray] = {}
+
+
+def _series_table(zeta: FloatArray, order: int) -> FloatArray:
+    """Coefficients ``eps_j / (j + order)!`` of the series below, shape (terms, *zeta.shape)."""
+    key = (zeta.tobytes(), zeta.shape, order)
+    table = _TABLES.get(key)
+    if table is None:
+        rows = []
+        eps_prev, eps = np.zeros_like(zeta), np.ones_like(zeta)
+        for j in range(_SERIES_TERMS):
+            rows.append(eps / math.factorial(j + order))
+            eps_prev, eps = eps, -2.0 * zeta * eps - eps_prev
+        table = np.array(rows)
+        if len(_TABLES) > 64:
+            _TABLES.clear()
+        _TABLES[key] = table
+    return table
+
+
+def _series(omega: FloatArray, zeta: FloatArray, tau: FloatArray, order: int) -> FloatArray:
+    """Repeated integrals of the impulse response by their Taylor series:
+    ``order = 2``: ``D(tau) = tau^2 sum_j eps_j (omega tau)^j / (j+2)!`` (step response);
+    ``order = 3``: ``E(tau) = tau^3 sum_j eps_j (omega tau)^j / (j+3)!`` (ramp response), with
+    ``eps_0 = 1, eps_1 = -2 zeta, eps_{j+2} = -2 zeta eps_{j+1} - eps_j`` (the scaled derivatives
+    of the impulse response at 0). ``|eps_j| <= j + 1`` for ``zeta <= 1``, so 20 terms at
+    ``omega tau < 0.5`` leave a remainder below 1e-20 relative. Evaluated by Horner's rule;
+    all inputs have the same shape."""
+    x = omega * tau
+    flat_z = zeta.reshape(-1)
+    uniform = bool(np.all(flat_z == flat_z[0])) if flat_z.size else True
+    table = _series_table(flat_z[:1] if uniform else zeta, order)
+    total = np.broadcast_to(table[-1], x.shape).copy()
+    for j in range(_SERIES_TERMS - 2, -1, -1):
+        total = total * x + table[j]
+    return tau**order * total
+
+
+def _transition(
+    omega: FloatArray, zeta: FloatArray, tau: FloatArray, ramp: bool
+) -> tuple[FloatArray, ...]:
+    """Coefficients of `duhamel_coefficients` plus, if ``ramp``, the ramp response E."""
+    wd = omega * np.sqrt(1.0 - zeta * zeta)
+    e = np.exp(-zeta * omega * tau)
+    c = np.cos(wd * tau)
+    s = tau * np.sinc(wd * tau / np.pi)
+    h = e * s  # impulse response
+    a_zz = e * (c + zeta * omega * s)
+    a_vv = e * (c - zeta * omega * s)
+    w2 = omega * omega
+    a_vz = -w2 * h
+    at_start = tau == 0.0
+    small = (omega * tau < _SERIES_LIMIT) & ~at_start
+    any_small = bool(np.any(small))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = (1.0 - a_zz) / w2
+        d[at_start] = 0.0
+        if any_small:
+            d[small] = _series(omega[small], zeta[small], tau[small], 2)
+        if not ramp:
+            return a_zz, h, d, a_vz, a_vv, h
+        e_r = (tau - h - 2.0 * zeta * omega * d) / w2
+        e_r[at_start] = 0.0
+        if any_small:
+            e_r[small] = _series(omega[small], zeta[small], tau[small], 3)
+    return a_zz, h, d, a_vz, a_vv, h, e_r
+
+
+def duhamel_coefficients(omega: ArrayLike, zeta: ArrayLike, tau: ArrayLike) -> tuple[FloatArray, ...]:
+    """Exact transition coefficients of ``eta'' + 2 zeta omega eta' + omega^2 eta = p``.
+
+    Parameters
+    ----------
+    omega
+        Natural angular frequency, rad/s, ``>= 0``.
+    zeta
+        Damping ratio, ``0 <= zeta < 1``.
+    tau
+        Time into the segment, s, ``>= 0``.
+    All three broadcast against each other.
+
+    Returns
+    -------
+    a_zz, a_zv, a_zp, a_vz, a_vv, a_vp
+        ``eta(tau) = a_zz eta0 + a_zv eta0' + a_zp p`` and
+        ``eta'(tau) = a_vz eta0 + a_vv eta0' + a_vp p``: ``a_zv = a_vp`` is the impulse response
+        (s), ``a_zp`` the step response (s^2), ``a_vz`` in 1/s^2... as the units imply.
+    """
+    w, zt, t = _prepare(omega, zeta, tau)
+    return tuple(c.reshape(w.shape) for c in _transition(w.reshape(-1), zt.reshape(-1), t.reshape(-1), ramp=False))
+
+
+def ramp_coefficients(omega: ArrayLike, zeta: ArrayLike, tau: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Response to a modal load rising as ``r tau`` from zero, from rest.
+
+    Returns ``(E, D)`` with ``eta(tau) = E r`` and ``eta'(tau) = D r``, where
+    ``E = (tau - h - 2 zeta omega D) / omega^2`` (``h`` the impulse response, ``D`` the step
+    response of `duhamel_coefficients`), summed as a series for ``omega tau < 0.5``.
+    """
+    w, zt, t = _prepare(omega, zeta, tau)
+    out = _transition(w.reshape(-1), zt.reshape(-1), t.reshape(-1), ramp=True)
+    return out[6].reshape(w.shape), out[2].reshape(w.shape)
+
+
+def _prepare(omega: ArrayLike, zeta: ArrayLike, tau: ArrayLike) -> list[FloatArray]:
+    arrays = np.broadcast_arrays(np.asarray(omega, float), np.asarray(zeta, float), np.asarray(tau, float))
+    return [np.array(a, dtype=float) for a in arrays]
+
+
+class ModalDuhamel(KedSolver):
+    """Modal superposition, piecewise-exact per segment (see the module docstring).
+
+    Options
+    -------
+    n_modes : int or None
+        Modes kept (the lowest); ``None`` keeps all.
+    damping_ratio : float or (n_modes,) array
+        Modal damping ratio zeta, ``0 <= zeta < 1``.
+    static_correction : bool
+        Add the quasi-static response of the dropped modes (mode-acceleration method).
+    """
+
+    name: ClassVar[str] = "modal"
+    option_defaults: ClassVar[dict[str, Any]] = {"n_modes": None, "damping_ratio": 0.0, "static_correction": False}
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(**options)
+        n_modes = self.options["n_modes"]
+        if n_modes is not None and (not isinstance(n_modes, (int, np.integer)) or n_modes < 1):
+            raise ModelError(f"KED modal solver: n_modes = {n_modes!r} must be a positive integer or None")
+        zeta = np.atleast_1d(np.asarray(self.options["damping_ratio"], dtype=float))
+        if not np.all((zeta >= 0.0) & (zeta < 1.0)):
+            raise ModelError(f"KED modal solver: damping_ratio = {self.options['damping_ratio']!r} must lie in [0, 1)")
+        self._zeta_in = zeta
+        self._M: Matrix | None = None
+        self._K: Matrix | None = None
+        self._omega: FloatArray = np.zeros(0)
+        self._phi: FloatArray = np.zeros((0, 0))
+        self._Mphi: FloatArray = np.zeros((0, 0))
+
+    def _start(self, mats: SegmentMatrices, z0: FloatArray, zdot0: FloatArray) -> None:
+        n = mats.n_dof
+        m = n if self.options["n_modes"] is None else int(self.options["n_modes"])
+        if m > n:
+            raise ModelError(f"KED modal solver: n_modes = {m} exceeds the {n} DOFs of the system")
+        if self._zeta_in.size not in (1, m):
+            raise ModelError(f"KED modal solver: damping_ratio has {self._zeta_in.size} values for {m} modes")
+        self.n_freq = m
+        self._zeta = np.broadcast_to(self._zeta_in, (m,)).copy()
+        self._q = z0.copy()
+        self._v = zdot0.copy()
+        self._eta: FloatArray | None = None
+        self._etadot: FloatArray | None = None
+        self._corr = np.zeros(n)
+        self._corr_rate = np.zeros(n)
+
+    def _segment(
+        self, k: int, mats: SegmentMatrices, dt: float, taus: FloatArray, P_end: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        changed = not (same_matrix(mats.M, self._M) and same_matrix(mats.K, self._K))
+        if changed:
+            if self._eta is not None and self._etadot is not None:  # map the last end state back
+                self._q = self._phi @ self._eta + self._corr
+                self._v = self._phi @ self._etadot + self._corr_rate
+            where = mats.label or f"segment {k}"
+            self._omega, self._phi = modes(mats.M, mats.K, self.n_freq, where=where)
+            self.stats.eigensolves += 1
+            self._Mphi = np.asarray(mats.M @ self._phi)
+            self._eta = self._Mphi.T @ self._q
+            self._etadot = self._Mphi.T @ self._v
+            if self._correct(mats):
+                self._solve_K = factorize(mats.K, name="K", where=where)
+                self.stats.factorizations += 1
+            self._M, self._K = mats.M, mats.K
+        assert self._eta is not None and self._etadot is not None
+        omega, phi, zeta = self._omega, self._phi, self._zeta
+        p = phi.T @ mats.P
+        dP = None if P_end is None else (P_end - mats.P) / dt  # load rate, N/s
+        r = np.zeros_like(p) if dP is None else phi.T @ dP
+        corr_rate = np.zeros(mats.n_dof)
+        if self._correct(mats):
+            self._corr = self._truncated_static(mats.P, p, omega, phi)
+            if dP is not None:
+                corr_rate = self._truncated_static(dP, r, omega, phi)
+        tau = np.broadcast_to(np.append(taus, dt)[:, None], (len(taus) + 1, len(omega)))
+        shape = tau.shape
+        coeffs = _transition(
+            np.broadcast_to(omega, shape).copy(), np.broadcast_to(zeta, shape).copy(), tau.copy(), ramp=dP is not None
+        )
+        a_zz, a_zv, a_zp, a_vz, a_vv, a_vp = coeffs[:6]
+        eta = a_zz * self._eta + a_zv * self._etadot + a_zp * p
+        etadot = a_vz * self._eta + a_vv * self._etadot + a_vp * p
+        load = p + 0.0 * tau
+        if dP is not None:
+            eta = eta + coeffs[6] * r
+            etadot = etadot + a_zp * r
+            load = load + r * tau
+        etaddot = load - 2.0 * zeta * omega * etadot - omega * omega * eta
+        self._eta, self._etadot = eta[-1].copy(), etadot[-1].copy()
+        corr_at = self._corr
+        if dP is not None:
+            # the correction rises with the load; carry its end value into the next segment
+            self._corr = self._corr + corr_rate * dt
+        self._corr_rate = corr_rate
+        self.stats.steps += 1
+        if len(taus):
+            zs = eta[:-1] @ phi.T + corr_at + taus[:, None] * corr_rate
+            vs = etadot[:-1] @ phi.T + corr_rate
+            acc = etaddot[:-1] @ phi.T
+        else:
+            zs = vs = acc = np.zeros((0, mats.n_dof))
+        return zs, vs, acc, omega
+
+    def _correct(self, mats: SegmentMatrices) -> bool:
+        return bool(self.options["static_correction"]) and self.n_freq < mats.n_dof
+
+    def _truncated_static(self, P: FloatArray, p: FloatArray, omega: FloatArray, phi: FloatArray) -> FloatArray:
+        """``(K^-1 - phi diag(1/omega^2) phi^T) P``: static response of the dropped modes."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            quasi = np.where(omega > 0, p / (omega * omega), 0.0)
+        return np.asarray(self._solve_K(P) - phi @ quasi)

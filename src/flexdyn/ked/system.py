@@ -1,0 +1,231 @@
+"""The linear time-varying system that KED integrates.
+
+KED (DESIGN.md 3.5) freezes the mechanism at instants ``t_k`` and integrates
+
+    M_k z'' + C_k z' + K_k z = P_k          on the segment [t_k, t_k+1],
+
+with ``M_k``, ``K_k`` and ``P_k`` held constant over the segment (the seed's piecewise-constant
+method). The elastic coordinates ``z`` (n_dof,) are continuous across segment boundaries, and so
+are their rates ``z'``; only the matrices and the load jump. The number of DOFs stays the same
+along the motion.
+
+A *system* is anything with an ``n_dof`` attribute and a ``matrices(t)`` method that returns the
+frozen `SegmentMatrices` at time ``t``; the integrators decide at which time of a segment they
+sample it (its start, as the seed does, or its midpoint). Returning the *same* array objects for
+``M`` and ``K`` from one call to the next tells the integrators that the matrices are unchanged,
+so that eigen-solutions and factorisations are reused without comparing the entries.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol, TypeAlias, runtime_checkable
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from flexdyn.errors import ModelError
+
+FloatArray = NDArray[np.float64]
+#: a dense array or a scipy.sparse matrix/array
+Matrix: TypeAlias = Any
+
+__all__ = [
+    "SegmentMatrices",
+    "KedSystem",
+    "ConstantSystem",
+    "FunctionSystem",
+    "SegmentSequence",
+    "same_matrix",
+]
+
+
+def _as_matrix(value: object, name: str, owner: str) -> Matrix:
+    if sp.issparse(value):
+        return value.tocsr()  # type: ignore[attr-defined]
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim != 2:
+        raise ModelError(f"{owner}: {name} must be a 2-D matrix, got shape {arr.shape}")
+    return arr
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SegmentMatrices:
+    """The system held constant over one segment.
+
+    Parameters
+    ----------
+    M
+        Mass matrix, (n_dof, n_dof), kg (or kg m^2 on rotations); dense or scipy.sparse,
+        symmetric positive definite.
+    K
+        Stiffness matrix, (n_dof, n_dof), N/m (N m/rad on rotations); symmetric positive
+        definite (the structure must be held: no rigid-body modes).
+    P
+        Load vector, (n_dof,), N (N m on rotations).
+    label
+        Optional description, used in error messages (e.g. ``"t = 1.2 s"``).
+
+    Notes
+    -----
+    The shapes and the finiteness of ``P`` are checked here; symmetry and definiteness are
+    checked by the solvers when they factorise (a failed Cholesky factorisation or a
+    non-positive eigenvalue raises `SolverError` naming the segment).
+    """
+
+    M: Matrix
+    K: Matrix
+    P: FloatArray
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        owner = f"KED segment {self.label!r}" if self.label else "KED segment"
+        M = _as_matrix(self.M, "M", owner)
+        K = _as_matrix(self.K, "K", owner)
+        P = np.asarray(self.P, dtype=float)
+        problems: list[str] = []
+        n = M.shape[0]
+        if M.shape != (n, n):
+            problems.append(f"{owner}: M must be square, got shape {M.shape}")
+        if K.shape != (n, n):
+            problems.append(f"{owner}: K has shape {K.shape}, must be ({n}, {n}) like M")
+        if P.shape != (n,):
+            problems.append(f"{owner}: P has shape {P.shape}, must be ({n},) like M")
+        elif not np.all(np.isfinite(P)):
+            problems.append(f"{owner}: P has non-finite entries (N)")
+        if problems:
+            raise ModelError(problems)
+        if M is not self.M:
+            object.__setattr__(self, "M", M)
+        if K is not self.K:
+            object.__setattr__(self, "K", K)
+        if P is not self.P:
+            object.__setattr__(self, "P", P)
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.M.shape[0])
+
+
+@runtime_checkable
+class KedSystem(Protocol):
+    """What the integrators need: the DOF count and the matrices at a time ``t`` (s)."""
+
+    @property
+    def n_dof(self) -> int: ...
+
+    def matrices(self, t: float) -> SegmentMatrices: ...
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ConstantSystem:
+    """Constant ``M`` and ``K`` with a load that may vary in time.
+
+    Parameters
+    ----------
+    M, K
+        Mass (kg) and stiffness (N/m) matrices, (n_dof, n_dof).
+    load
+        Either a constant load vector (n_dof,) in N, or a function ``load(t) -> (n_dof,)``.
+    """
+
+    M: Matrix
+    K: Matrix
+    load: ArrayLike | Callable[[float], ArrayLike] = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        M = _as_matrix(self.M, "M", "ConstantSystem")
+        K = _as_matrix(self.K, "K", "ConstantSystem")
+        object.__setattr__(self, "M", M)
+        object.__setattr__(self, "K", K)
+        if not callable(self.load):
+            P = np.asarray(self.load, dtype=float)
+            if P.size == 0:
+                P = np.zeros(M.shape[0])
+            object.__setattr__(self, "load", P)
+        # validate once
+        self.matrices(0.0)
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.M.shape[0])
+
+    def matrices(self, t: float) -> SegmentMatrices:
+        P = self.load(t) if callable(self.load) else self.load
+        return SegmentMatrices(M=self.M, K=self.K, P=np.asarray(P, dtype=float))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FunctionSystem:
+    """A system given by a function ``func(t) -> SegmentMatrices``."""
+
+    n_dof: int
+    func: Callable[[float], SegmentMatrices]
+
+    def matrices(self, t: float) -> SegmentMatrices:
+        mats = self.func(t)
+        if mats.n_dof != self.n_dof:
+            raise ModelError(
+                f"FunctionSystem: matrices at t = {t:.6g} s have {mats.n_dof} DOFs, "
+                f"the system declares n_dof = {self.n_dof}; the DOF count must stay constant"
+            )
+        return mats
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SegmentSequence:
+    """Precomputed segments: ``segments[k]`` holds on ``[times[k], times[k+1])``.
+
+    Parameters
+    ----------
+    times
+        Segment boundaries, s, strictly increasing, shape (n_seg + 1,).
+    segments
+        One `SegmentMatrices` per segment, all with the same DOF count.
+    """
+
+    times: FloatArray
+    segments: Sequence[SegmentMatrices]
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.times, dtype=float)
+        object.__setattr__(self, "times", t)
+        problems: list[str] = []
+        if t.ndim != 1 or len(t) < 2 or not np.all(np.diff(t) > 0):
+            problems.append("SegmentSequence: times must be a strictly increasing 1-D array of >= 2 values (s)")
+        elif len(self.segments) != len(t) - 1:
+            problems.append(f"SegmentSequence: {len(self.segments)} segments for {len(t)} boundaries; need {len(t) - 1}")
+        if self.segments:
+            n = self.segments[0].n_dof
+            bad = [k for k, s in enumerate(self.segments) if s.n_dof != n]
+            if bad:
+                problems.append(f"SegmentSequence: segments {bad[:5]} do not have {n} DOFs like segment 0")
+        if problems:
+            raise ModelError(problems)
+
+    @property
+    def n_dof(self) -> int:
+        return self.segments[0].n_dof
+
+    def matrices(self, t: float) -> SegmentMatrices:
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        k = min(max(k, 0), len(self.segments) - 1)
+        return self.segments[k]
+
+
+def same_matrix(a: Matrix | None, b: Matrix | None) -> bool:
+    """Whether two matrices are the same object or hold the same entries."""
+    if a is None or b is None:
+        return False
+    if a is b:
+        return True
+    if a.shape != b.shape:
+        return False
+    a_sparse, b_sparse = sp.issparse(a), sp.issparse(b)
+    if a_sparse and b_sparse:
+        return bool((a != b).nnz == 0)
+    if a_sparse or b_sparse:
+        return False
+    return bool(np.array_equal(a, b))
