@@ -1,0 +1,224 @@
+"""Public entry points of the nonlinear engine.
+
+``build_system(model)``  discretise a `FlexibleSystem` (2D: `System2D`, 3D: `System3D`).
+``simulate(model, t_end=..., dt=...)``  integrate and return a `SimulationResult` (method
+``"nonlinear"``) with the signals
+
+- ``joint_angle:<joint>`` (rad) and ``joint_velocity:<joint>`` (rad/s) of every revolute joint
+  (relative rotation of ``b`` about the joint axis since the initial pose);
+- ``joint_torque:<joint>`` (N m) of every driven joint: the applied torque, or the torque the
+  drive must deliver to follow a prescribed angle;
+- ``point:<output>`` (n_t, dim) m for every `PointOutput`;
+- ``section_force:<probe>``, ``stress_vm:<probe>`` (Pa), ``stress_normal_max:<probe>`` (Pa) for
+  every `StressProbe` (``stress_*`` need the beam's section);
+- ``stress_vm_max:<beam>`` (Pa), the maximum over the beam's element midpoints and stress points,
+  for beams that have a section.
+
+``simulate_trajectory`` returns the raw states as well, for custom post-processing.
+``solve_static(model)`` solves the static equilibrium under the loads (and gravity) at ``t``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexdyn.errors import SolverError
+from flexdyn.nonlinear.integrator import Trajectory, simulate_problem
+from flexdyn.nonlinear.model import AppliedTorque, FlexibleSystem, PrescribedAngle
+from flexdyn.nonlinear.stress import interpolate_along, section_stresses
+from flexdyn.results import SimulationResult
+
+FloatArray = NDArray[np.float64]
+
+
+def build_system(model: FlexibleSystem) -> Any:
+    """The discretised system for ``model`` (`System2D` or `System3D`)."""
+    if model.dim == 2:
+        from flexdyn.nonlinear.system2d import System2D
+
+        return System2D(model)
+    from flexdyn.nonlinear.system3d import System3D
+
+    return System3D(model)
+
+
+def simulate_trajectory(
+    model: FlexibleSystem,
+    *,
+    t_end: float,
+    dt: float,
+    rho_inf: float = 0.9,
+    newton_tol: float = 1e-8,
+    max_iterations: int = 12,
+    max_halvings: int = 8,
+    output_every: int = 1,
+    system: Any = None,
+) -> tuple[Any, Trajectory]:
+    """Integrate ``model``; return ``(system, trajectory)`` (see `simulate` for the arguments)."""
+    sys_ = system if system is not None else build_system(model)
+    traj = simulate_problem(
+        sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
+        max_halvings=max_halvings, output_every=output_every,
+    )
+    return sys_, traj
+
+
+def simulate(
+    model: FlexibleSystem,
+    *,
+    t_end: float,
+    dt: float,
+    rho_inf: float = 0.9,
+    newton_tol: float = 1e-8,
+    max_iterations: int = 12,
+    max_halvings: int = 8,
+    output_every: int = 1,
+) -> SimulationResult:
+    """Simulate ``model`` from rest in its reference configuration to ``t_end`` (s).
+
+    Parameters
+    ----------
+    t_end, dt
+        End time and nominal step, s.
+    rho_inf
+        Spectral radius of the generalized-alpha scheme at infinite frequency (1 = no numerical
+        damping, 0 = asymptotic annihilation). 0.9 damps the stiff axial modes and leaves the
+        low bending modes essentially undamped.
+    newton_tol
+        Newton stops when every DOF increment is below ``newton_tol`` times its scale (the
+        longest beam length for translations, 1 rad for rotations).
+    output_every
+        Record every n-th step.
+
+    Raises
+    ------
+    SolverError
+        If Newton fails even after step halving; the message names time, step, residual and the
+        element or joint of the largest residual.
+    """
+    sys_, traj = simulate_trajectory(
+        model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
+        max_halvings=max_halvings, output_every=output_every,
+    )
+    res = result_from_trajectory(model, sys_, traj)
+    res.meta.update({"dt_s": dt, "rho_inf": rho_inf, "newton_tol": newton_tol})
+    return res
+
+
+def result_from_trajectory(model: FlexibleSystem, system: Any, traj: Trajectory) -> SimulationResult:
+    """Turn raw states into the named signals of a `SimulationResult`."""
+    signals: dict[str, FloatArray] = {}
+    units: dict[str, str] = {}
+    q_hist = system.stack(traj.q)
+    for j in model.joints:
+        if j.kind != "revolute":
+            continue
+        ang, vel = system.joint_motion(q_hist, traj.v, j.name)
+        signals[f"joint_angle:{j.name}"] = ang
+        units[f"joint_angle:{j.name}"] = "rad"
+        signals[f"joint_velocity:{j.name}"] = vel
+        units[f"joint_velocity:{j.name}"] = "rad/s"
+        if isinstance(j.drive, AppliedTorque):
+            signals[f"joint_torque:{j.name}"] = np.array([j.drive.signal(t)[0] for t in traj.time])
+            units[f"joint_torque:{j.name}"] = "N m"
+        elif isinstance(j.drive, PrescribedAngle):
+            signals[f"joint_torque:{j.name}"] = system.drive_torque(traj, j.name)
+            units[f"joint_torque:{j.name}"] = "N m"
+    for o in model.outputs:
+        signals[f"point:{o.name}"] = system.anchor_positions(q_hist, o.at)
+        units[f"point:{o.name}"] = "m"
+    sf_all = system.element_section_forces(q_hist) if model.beams else None
+    for p in model.probes:
+        beam = model.beam(p.beam)
+        sl = system.beam_elements[p.beam]
+        assert sf_all is not None
+        sf = interpolate_along(sf_all[:, sl, :], beam.length, p.s)
+        signals[f"section_force:{p.name}"] = sf
+        units[f"section_force:{p.name}"] = "N, N m"
+        if beam.section is not None:
+            sigma, _, vm = section_stresses(beam.section, sf)
+            signals[f"stress_vm:{p.name}"] = vm.max(axis=1)
+            signals[f"stress_normal_max:{p.name}"] = np.abs(sigma).max(axis=1)
+            units[f"stress_vm:{p.name}"] = units[f"stress_normal_max:{p.name}"] = "Pa"
+    for beam in model.beams:
+        if beam.section is None or not beam.section.points:
+            continue
+        assert sf_all is not None
+        sf = sf_all[:, system.beam_elements[beam.name], :]
+        n_t, n_el, k = sf.shape
+        vm = section_stresses(beam.section, sf.reshape(n_t * n_el, k))[2].max(axis=1).reshape(n_t, n_el)
+        signals[f"stress_vm_max:{beam.name}"] = vm.max(axis=1)
+        units[f"stress_vm_max:{beam.name}"] = "Pa"
+    meta = {
+        "model": model.name,
+        "dim": model.dim,
+        "n_elements": {b.name: b.n_elements for b in model.beams},
+        "n_dof": int(system.n_tan),
+        "n_free": int(len(system.free)),
+        "n_constraints": int(system.n_con),
+        "integrator": "generalized-alpha (Arnold-Bruls, index 3, scaled), Newton",
+    }
+    return SimulationResult(method="nonlinear", time=traj.time, signals=signals, units=units, meta=meta, stats=traj.stats)
+
+
+def solve_static(
+    model: FlexibleSystem, *, t: float = 0.0, n_increments: int = 10, tol: float = 1e-10, max_iterations: int = 60
+) -> tuple[Any, Any]:
+    """Static equilibrium under the loads and gravity at time ``t``, reached in load increments.
+
+    Returns ``(system, q)``. Newton with the exact tangent on each increment; the load factor
+    grows linearly to 1.
+
+    Raises
+    ------
+    SolverError
+        If an increment does not converge.
+    """
+    sys_ = build_system(model)
+    q, v = sys_.initial_state()
+    nf = len(sys_.free)
+    m = sys_.n_con
+    lam = np.zeros(m)
+    zero = np.zeros(sys_.n_tan)
+    sys_.impose(q, v, zero, t)
+    for k in range(1, n_increments + 1):
+        factor = k / n_increments
+        for it in range(max_iterations):
+            r, g, K = sys_.static_residual(q, lam, t, factor)
+            rhs = -np.concatenate((r, g)) if m else -r
+            if m:
+                G = sys_.constraint_jacobian(q)
+                A = np.zeros((nf + m, nf + m))
+                A[:nf, :nf] = K
+                A[:nf, nf:] = G.T
+                A[nf:, :nf] = G
+            else:
+                A = K
+            try:
+                sol = np.linalg.solve(A, rhs)
+            except np.linalg.LinAlgError:
+                raise SolverError("singular static tangent (a mechanism without support?)", time=t,
+                                  step=k, residual=float(np.linalg.norm(rhs))) from None
+            # damped Newton: limit an increment to 0.2 (rad, or beam lengths) so that a linear
+            # predictor cannot throw a stiff beam far outside its convergence basin
+            err = float(np.max(np.abs(sol[:nf]) / sys_.dof_scale[sys_.free]))
+            damp = min(1.0, 0.2 / err) if err > 0 else 1.0
+            dq = np.zeros(sys_.n_tan)
+            dq[sys_.free] = damp * sol[:nf]
+            q = sys_.integrate(q, dq)
+            if m:
+                lam = lam + damp * sol[nf:]
+            if not math.isfinite(err):
+                break
+            if err < tol:
+                break
+        else:
+            i = int(np.argmax(np.abs(rhs)))
+            where = sys_.describe_dof(int(sys_.free[i])) if i < nf else sys_.describe_constraint(i - nf)
+            raise SolverError(f"static Newton did not converge at load factor {factor:.3g}", time=t, step=k,
+                              residual=float(np.linalg.norm(rhs)), where=(where,))
+    return sys_, q

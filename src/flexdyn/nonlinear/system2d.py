@@ -1,0 +1,486 @@
+"""Discretisation of a planar `FlexibleSystem`: nodes, elements, mass, constraints, residual.
+
+Every node carries absolute coordinates ``(x, y, theta)`` (m, m, rad): beam nodes (``n + 1`` per
+beam) and one node per rigid body at its centre of mass. The mass matrix is constant in these
+coordinates (consistent beam mass, rigid bodies ``diag(m, m, J)``, point masses), so only the
+elastic forces are nonlinear.
+
+Constraints:
+- a joint to ground at a node (a beam end or a rigid body's centre of mass) is eliminated:
+  its ``x, y`` are fixed, its ``theta`` fixed (clamp), prescribed (`PrescribedAngle`) or free;
+- any other joint uses Lagrange multipliers: the two anchor points coincide,
+  ``x_b + R(theta_b) d_b - x_a - R(theta_a) d_a = 0``, and a clamp or a prescribed revolute adds
+  ``theta_b - theta_a - (theta_b0 - theta_a0) - phi(t) = 0``.
+Prescribed DOFs take the exact angle, velocity and acceleration of their signal at each step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexdyn.errors import ModelError, ProblemCollector
+from flexdyn.nonlinear import beam2d
+from flexdyn.nonlinear.model import Anchor, AppliedTorque, FlexibleSystem, PrescribedAngle
+from flexdyn.nonlinear.signals import Signal
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True, slots=True)
+class _Con:
+    """One Lagrange constraint: ``kind`` 'position' (2 rows) or 'rotation' (1 row)."""
+
+    kind: str
+    joint: str
+    node_b: int
+    offset_b: tuple[float, float]
+    node_a: int  # -1: ground
+    offset_a: tuple[float, float]
+    ground_point: tuple[float, float]
+    theta_ref: float
+    signal: Signal | None
+    row: int
+
+
+def _rot(th: FloatArray | float) -> tuple[FloatArray | float, FloatArray | float]:
+    return np.cos(th), np.sin(th)
+
+
+class System2D:
+    """The discretised planar system: implements the integrator's `MechanicalProblem`.
+
+    Attributes (sizes in terms of the model)
+    ----------------------------------------
+    n_nodes; n_tan = 3 n_nodes; node_X0 (n_nodes, 2) m; node_theta0 (n_nodes,) rad;
+    edofs (n_el, 6) element DOF indices; L0, EA, GA, EI, rhoA, rhoI (n_el,);
+    beam_elements[name] = slice of that beam's elements; beam_nodes[name] = its node indices;
+    free (n_free,) unknown DOFs; n_con Lagrange rows; mass (n_tan, n_tan) kg, kg m^2.
+    """
+
+    def __init__(self, model: FlexibleSystem) -> None:
+        if model.dim != 2:
+            raise ModelError(f"system '{model.name}': System2D needs dim = 2, got {model.dim}")
+        self.model = model
+        pc = ProblemCollector()
+        X: list[tuple[float, float]] = []
+        TH: list[float] = []
+        labels: list[str] = []
+        conn: list[tuple[int, int]] = []
+        el_props: list[tuple[float, ...]] = []
+        self.beam_elements: dict[str, slice] = {}
+        self.beam_nodes: dict[str, IntArray] = {}
+        self.element_labels: list[str] = []
+        for beam in model.beams:
+            p = beam.props
+            x0 = np.asarray(beam.start, dtype=float)
+            x1 = np.asarray(beam.end, dtype=float)
+            ang = math.atan2(x1[1] - x0[1], x1[0] - x0[0])
+            n = beam.n_elements
+            first = len(X)
+            for i in range(n + 1):
+                pt = x0 + (x1 - x0) * i / n
+                X.append((float(pt[0]), float(pt[1])))
+                TH.append(ang)
+                labels.append(f"beam '{beam.name}' node {i} (s = {beam.length * i / n:.4g} m)")
+            e0 = len(conn)
+            for i in range(n):
+                conn.append((first + i, first + i + 1))
+                el_props.append((beam.length / n, p.EA, p.GAy, p.EIz, p.rhoA, p.rhoIz))
+                self.element_labels.append(f"beam '{beam.name}' element {i}")
+            self.beam_elements[beam.name] = slice(e0, len(conn))
+            self.beam_nodes[beam.name] = np.arange(first, first + n + 1)
+        self.body_node: dict[str, int] = {}
+        for body in model.bodies:
+            self.body_node[body.name] = len(X)
+            X.append((float(body.position[0]), float(body.position[1])))
+            TH.append(float(body.angle))
+            labels.append(f"rigid body '{body.name}'")
+        self.n_nodes = len(X)
+        self.n_tan = 3 * self.n_nodes
+        self.node_X0 = np.asarray(X, dtype=float).reshape(-1, 2)
+        self.node_theta0 = np.asarray(TH, dtype=float)
+        self.node_labels = labels
+        c = np.asarray(conn, dtype=np.int64).reshape(-1, 2)
+        self.conn = c
+        self.edofs = np.concatenate((3 * c[:, :1] + np.arange(3), 3 * c[:, 1:] + np.arange(3)), axis=1)
+        pr = np.asarray(el_props, dtype=float).reshape(-1, 6)
+        self.L0, self.EA, self.GA, self.EI, self.rhoA, self.rhoI = (pr[:, k].copy() for k in range(6))
+
+        # ---- mass -------------------------------------------------------------------------
+        n = self.n_tan
+        M = np.zeros((n, n))
+        if len(c):
+            Me = beam2d.consistent_mass(self.L0, self.rhoA, self.rhoI)
+            idx = (self.edofs[:, :, None] * n + self.edofs[:, None, :]).ravel()
+            M += np.bincount(idx, weights=Me.ravel(), minlength=n * n).reshape(n, n)
+        for body in model.bodies:
+            k = self.body_node[body.name]
+            J = body.inertia_tensor()
+            M[3 * k, 3 * k] += body.mass
+            M[3 * k + 1, 3 * k + 1] += body.mass
+            M[3 * k + 2, 3 * k + 2] += float(J[2, 2])
+        for pm in model.point_masses:
+            node, off = self.anchor(pm.at)
+            if any(off):
+                pc.add(f"point mass '{pm.name}': at an offset {off} m of rigid body '{pm.at.body}'; "
+                       "add it to the rigid body's mass and inertia instead")
+                continue
+            M[3 * node, 3 * node] += pm.mass
+            M[3 * node + 1, 3 * node + 1] += pm.mass
+            M[3 * node + 2, 3 * node + 2] += pm.inertia
+        self.mass = M
+        gvec = np.zeros(n)
+        gvec[0::3] = model.gravity[0]
+        gvec[1::3] = model.gravity[1]
+        self.f_gravity = M @ gvec
+
+        # ---- joints -----------------------------------------------------------------------
+        fixed: dict[int, str] = {}
+        self.prescribed: list[tuple[int, float, Signal, str]] = []
+        self.torques: list[tuple[int, int, Signal, str]] = []
+        self.cons: list[_Con] = []
+        row = 0
+
+        def fix(dof: int, joint: str) -> None:
+            if dof in fixed or any(p[0] == dof for p in self.prescribed):
+                pc.add(f"joint '{joint}': {self.describe_dof(dof)} is already fixed by joint '{fixed.get(dof, '?')}'")
+            fixed[dof] = joint
+
+        self.joint_nodes: dict[str, tuple[int, int, float]] = {}
+        for j in model.joints:
+            nb, db = self.anchor(j.b)
+            if j.a is None:
+                na, da = -1, (0.0, 0.0)
+                theta_a0 = 0.0
+            else:
+                na, da = self.anchor(j.a)
+                theta_a0 = float(self.node_theta0[na])
+            theta_ref = float(self.node_theta0[nb]) - theta_a0
+            self.joint_nodes[j.name] = (na, nb, theta_ref)
+            ground_pt = tuple(self._point0(nb, db))
+            if j.a is None and not any(db):
+                fix(3 * nb, j.name)
+                fix(3 * nb + 1, j.name)
+            else:
+                self.cons.append(_Con("position", j.name, nb, db, na, da, (ground_pt[0], ground_pt[1]), 0.0, None, row))
+                row += 2
+            rot_signal: Signal | None = None
+            rot_needed = j.kind == "clamp"
+            if isinstance(j.drive, PrescribedAngle):
+                rot_signal = j.drive.signal
+                rot_needed = True
+            elif isinstance(j.drive, AppliedTorque):
+                self.torques.append((3 * nb + 2, 3 * na + 2 if na >= 0 else -1, j.drive.signal, j.name))
+            if rot_needed:
+                if na < 0:
+                    dof = 3 * nb + 2
+                    if rot_signal is None:
+                        fix(dof, j.name)
+                    else:
+                        if dof in fixed:
+                            pc.add(f"joint '{j.name}': {self.describe_dof(dof)} is already fixed by joint '{fixed[dof]}'")
+                        self.prescribed.append((dof, float(self.node_theta0[nb]), rot_signal, j.name))
+                else:
+                    self.cons.append(_Con("rotation", j.name, nb, db, na, da, (0.0, 0.0), theta_ref, rot_signal, row))
+                    row += 1
+        pc.raise_if_any()
+        self.fixed = fixed
+        self.n_con = row
+        pres = {p[0] for p in self.prescribed}
+        self.free = np.asarray([i for i in range(n) if i not in fixed and i not in pres], dtype=np.int64)
+        self.pres_dofs = np.asarray([p[0] for p in self.prescribed], dtype=np.int64)
+        self.fixed_dofs = np.asarray(sorted(fixed), dtype=np.int64)
+        nf = len(self.free)
+        # map every DOF to its free index; constrained DOFs to a dump row/column nf
+        fmap = np.full(n, nf, dtype=np.int64)
+        fmap[self.free] = np.arange(nf)
+        self.free_map = fmap
+        fe = fmap[self.edofs]
+        self._kidx = (fe[:, :, None] * (nf + 1) + fe[:, None, :]).ravel()
+        self._edofs_flat = self.edofs.ravel()
+        self.mass_free = M[np.ix_(self.free, self.free)].copy()
+        self._q_fixed = self.initial_state()[0][self.fixed_dofs]
+        self._free_mask = np.zeros(n, dtype=bool)
+        self._free_mask[self.free] = True
+        L = max([b.length for b in model.beams] + [1.0])
+        self.dof_scale = np.tile([L, L, 1.0], self.n_nodes)
+        self._loads = []
+        for ld in model.loads:
+            node, off = self.anchor(ld.at)
+            mom = float(ld.moment) if not isinstance(ld.moment, tuple) else float(ld.moment[-1])
+            self._loads.append((node, off, np.asarray(ld.force, dtype=float), mom, ld.scale))
+
+    # ---- anchors ---------------------------------------------------------------------------
+    def anchor(self, a: Anchor) -> tuple[int, tuple[float, float]]:
+        """Node index and body-frame offset (m) of an anchor."""
+        if a.body in self.beam_nodes:
+            nodes = self.beam_nodes[a.body]
+            return int(nodes[0] if a.end == "start" else nodes[-1]), (0.0, 0.0)
+        k = self.body_node[a.body]
+        off = tuple(float(v) for v in a.offset) if a.offset else (0.0, 0.0)
+        return k, (off[0], off[1])
+
+    def _point0(self, node: int, d: tuple[float, float]) -> FloatArray:
+        c, s = math.cos(self.node_theta0[node]), math.sin(self.node_theta0[node])
+        return self.node_X0[node] + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+
+    def anchor_positions(self, q: FloatArray, a: Anchor) -> FloatArray:
+        """Positions (n_t, 2) m of anchor ``a`` for a history ``q`` (n_t, n_tan) (or (2,) for one state)."""
+        node, d = self.anchor(a)
+        q2 = np.atleast_2d(q)
+        th = q2[:, 3 * node + 2]
+        c, s = np.cos(th), np.sin(th)
+        out = q2[:, 3 * node: 3 * node + 2] + np.column_stack((c * d[0] - s * d[1], s * d[0] + c * d[1]))
+        return out if q.ndim == 2 else out[0]
+
+    # ---- MechanicalProblem -----------------------------------------------------------------
+    def initial_state(self) -> tuple[FloatArray, FloatArray]:
+        q = np.empty(self.n_tan)
+        q[0::3] = self.node_X0[:, 0]
+        q[1::3] = self.node_X0[:, 1]
+        q[2::3] = self.node_theta0
+        return q, np.zeros(self.n_tan)
+
+    def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        return q + dq
+
+    def impose(self, q: FloatArray, v: FloatArray, vdot: FloatArray, t: float) -> None:
+        if len(self.fixed_dofs):
+            q[self.fixed_dofs] = self._q_fixed
+            v[self.fixed_dofs] = 0.0
+            vdot[self.fixed_dofs] = 0.0
+        for dof, th0, sig, _ in self.prescribed:
+            f, df, ddf = sig(t)
+            q[dof] = th0 + f
+            v[dof] = df
+            vdot[dof] = ddf
+
+    def external_force(self, q: FloatArray, t: float) -> FloatArray:
+        """Generalised external force (n_tan,): gravity, applied joint torques, point loads."""
+        f = self.f_gravity.copy()
+        for db, da, sig, _ in self.torques:
+            tau = sig(t)[0]
+            f[db] += tau
+            if da >= 0:
+                f[da] -= tau
+        for node, off, force, mom, scale in self._loads:
+            k = scale(t)[0] if scale is not None else 1.0
+            f[3 * node: 3 * node + 2] += k * force
+            th = q[3 * node + 2]
+            c, s = math.cos(th), math.sin(th)
+            rx, ry = c * off[0] - s * off[1], s * off[0] + c * off[1]
+            f[3 * node + 2] += k * (mom + rx * force[1] - ry * force[0])
+        return f
+
+    def internal_force(self, q: FloatArray, v: FloatArray | None = None, *, tangent: bool = False
+                       ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+        """Assembled elastic (+ material damping) force (n_tan,), and the free-DOF tangents."""
+        n = self.n_tan
+        if not len(self.conn):
+            return np.zeros(n), (np.zeros((len(self.free),) * 2) if tangent else None), None
+        beta = self.model.rayleigh_beta
+        qe = q[self.edofs]
+        ve = v[self.edofs] if (v is not None and beta > 0) else None
+        fe, Ke, Ce = beam2d.internal_forces(qe, self.L0, self.EA, self.GA, self.EI, tangent=tangent, rate=ve, beta=beta)
+        F: FloatArray = np.bincount(self._edofs_flat, weights=fe.ravel(), minlength=n)  # type: ignore[assignment]
+        K: FloatArray | None = None
+        C: FloatArray | None = None
+        if tangent:
+            nf = len(self.free)
+            assert Ke is not None
+            K = np.bincount(self._kidx, weights=Ke.ravel(), minlength=(nf + 1) ** 2).reshape(nf + 1, nf + 1)[:nf, :nf]  # type: ignore[assignment]
+            if Ce is not None:
+                C = np.bincount(self._kidx, weights=Ce.ravel(), minlength=(nf + 1) ** 2).reshape(nf + 1, nf + 1)[:nf, :nf]  # type: ignore[assignment]
+        return F, K, C
+
+    def constraint_values(self, q: FloatArray, t: float) -> FloatArray:
+        g = np.zeros(self.n_con)
+        for c in self.cons:
+            if c.kind == "position":
+                pb = self._pt(q, c.node_b, c.offset_b)
+                pa = self._pt(q, c.node_a, c.offset_a) if c.node_a >= 0 else np.asarray(c.ground_point)
+                g[c.row: c.row + 2] = pb - pa
+            else:
+                phi = c.signal(t)[0] if c.signal is not None else 0.0
+                g[c.row] = q[3 * c.node_b + 2] - q[3 * c.node_a + 2] - c.theta_ref - phi
+        return g
+
+    def _pt(self, q: FloatArray, node: int, d: tuple[float, float]) -> FloatArray:
+        th = q[3 * node + 2]
+        cth, sth = math.cos(th), math.sin(th)
+        return q[3 * node: 3 * node + 2] + np.array([cth * d[0] - sth * d[1], sth * d[0] + cth * d[1]])
+
+    def constraint_jacobian_full(self, q: FloatArray) -> FloatArray:
+        G = np.zeros((self.n_con, self.n_tan))
+        for c in self.cons:
+            if c.kind == "position":
+                for node, d, sign in ((c.node_b, c.offset_b, 1.0), (c.node_a, c.offset_a, -1.0)):
+                    if node < 0:
+                        continue
+                    th = q[3 * node + 2]
+                    cth, sth = math.cos(th), math.sin(th)
+                    G[c.row, 3 * node] += sign
+                    G[c.row + 1, 3 * node + 1] += sign
+                    G[c.row, 3 * node + 2] += sign * (-sth * d[0] - cth * d[1])
+                    G[c.row + 1, 3 * node + 2] += sign * (cth * d[0] - sth * d[1])
+            else:
+                G[c.row, 3 * c.node_b + 2] += 1.0
+                G[c.row, 3 * c.node_a + 2] -= 1.0
+        return G
+
+    def constraint_jacobian(self, q: FloatArray) -> FloatArray:
+        return self.constraint_jacobian_full(q)[:, self.free]
+
+    def _constraint_hessian(self, q: FloatArray, lam: FloatArray) -> FloatArray:
+        """d(G^T lam)/dq on the free DOFs."""
+        H = np.zeros((self.n_tan, self.n_tan))
+        for c in self.cons:
+            if c.kind != "position":
+                continue
+            for node, d, sign in ((c.node_b, c.offset_b, 1.0), (c.node_a, c.offset_a, -1.0)):
+                if node < 0 or not any(d):
+                    continue
+                th = q[3 * node + 2]
+                cth, sth = math.cos(th), math.sin(th)
+                # d2(R d)/dtheta2 = -R d
+                H[3 * node + 2, 3 * node + 2] += sign * (lam[c.row] * -(cth * d[0] - sth * d[1])
+                                                         + lam[c.row + 1] * -(sth * d[0] + cth * d[1]))
+        return H[np.ix_(self.free, self.free)]
+
+    def constraint_acceleration_rhs(self, q: FloatArray, v: FloatArray, t: float) -> FloatArray:
+        """Right side ``G vdot = rhs`` of the constraints differentiated twice in time."""
+        rhs = np.zeros(self.n_con)
+        for c in self.cons:
+            if c.kind == "position":
+                acc = np.zeros(2)
+                for node, d, sign in ((c.node_b, c.offset_b, 1.0), (c.node_a, c.offset_a, -1.0)):
+                    if node < 0:
+                        continue
+                    th, om = q[3 * node + 2], v[3 * node + 2]
+                    cth, sth = math.cos(th), math.sin(th)
+                    acc += sign * -om * om * np.array([cth * d[0] - sth * d[1], sth * d[0] + cth * d[1]])
+                rhs[c.row: c.row + 2] = -acc
+            else:
+                rhs[c.row] = c.signal(t)[2] if c.signal is not None else 0.0
+        # prescribed DOFs are not unknowns: move their accelerations to the right side
+        if len(self.pres_dofs):
+            G = self.constraint_jacobian_full(q)
+            vd = np.zeros(self.n_tan)
+            for dof, _, sig, _ in self.prescribed:
+                vd[dof] = sig(t)[2]
+            rhs -= G @ vd
+        return rhs
+
+    def evaluate(self, q: FloatArray, v: FloatArray, vdot: FloatArray, lam: FloatArray, t: float, *, tangent: bool
+                 ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray | None]:
+        """Residual on the free DOFs, constraint values, tangent stiffness and damping (free DOFs)."""
+        F, K, C = self.internal_force(q, v, tangent=tangent)
+        r = self.mass @ vdot + F - self.external_force(q, t)
+        alpha = self.model.rayleigh_alpha
+        if alpha > 0:
+            r += alpha * (self.mass @ v)
+            Cm = alpha * self.mass_free
+            C = Cm if C is None else C + Cm
+        g = np.zeros(0)
+        if self.n_con:
+            G = self.constraint_jacobian_full(q)
+            r += G.T @ lam
+            g = self.constraint_values(q, t)
+            if tangent and K is not None:
+                K = K + self._constraint_hessian(q, lam)
+        return r[self.free], g, K, C
+
+    def reactions(self, q: FloatArray, v: FloatArray, vdot: FloatArray, lam: FloatArray, t: float) -> FloatArray:
+        """Full generalised reaction (n_tan,) = what the eliminated DOFs' supports must supply."""
+        F, _, _ = self.internal_force(q, v)
+        r = self.mass @ vdot + F - self.external_force(q, t)
+        if self.model.rayleigh_alpha > 0:
+            r += self.model.rayleigh_alpha * (self.mass @ v)
+        if self.n_con:
+            r += self.constraint_jacobian_full(q).T @ lam
+        return r
+
+    def describe_dof(self, i: int) -> str:
+        node, comp = divmod(int(i), 3)
+        els = [self.element_labels[e] for e in np.nonzero((self.conn == node).any(axis=1))[0]]
+        where = f" (elements: {', '.join(els)})" if els else ""
+        return f"{self.node_labels[node]}, {'xy'[comp] + ' force' if comp < 2 else 'moment'}{where}"
+
+    def describe_constraint(self, k: int) -> str:
+        for c in self.cons:
+            rows = 2 if c.kind == "position" else 1
+            if c.row <= k < c.row + rows:
+                return f"joint '{c.joint}' ({c.kind} constraint)"
+        return f"constraint row {k}"
+
+    # ---- energies -----------------------------------------------------------------------------
+    def kinetic_energy(self, v: FloatArray) -> float:
+        """Kinetic energy, J."""
+        return 0.5 * float(v @ self.mass @ v)
+
+    def strain_energy(self, q: FloatArray) -> float:
+        """Elastic strain energy, J."""
+        if not len(self.conn):
+            return 0.0
+        eps, gam, kap = beam2d.strains(q[self.edofs], self.L0)
+        return 0.5 * float(np.sum(self.L0 * (self.EA * eps**2 + self.GA * gam**2 + self.EI * kap**2)))
+
+    def gravity_potential(self, q: FloatArray) -> float:
+        """Potential energy of gravity, J (zero in the reference configuration)."""
+        q0, _ = self.initial_state()
+        return -float(self.f_gravity @ (q - q0))
+
+    # ---- post-processing helpers (used by flexdyn.nonlinear.simulate) ---------------------------
+    def stack(self, qs: list[FloatArray]) -> FloatArray:
+        """History of configurations as an array (n_t, n_tan)."""
+        return np.asarray(qs, dtype=float)
+
+    def joint_motion(self, q_hist: FloatArray, v_hist: FloatArray, joint: str) -> tuple[FloatArray, FloatArray]:
+        """Relative angle (rad) and angular velocity (rad/s) of joint ``joint``, (n_t,) each."""
+        na, nb, ref = self.joint_nodes[joint]
+        ang = q_hist[:, 3 * nb + 2] - ref
+        vel = v_hist[:, 3 * nb + 2].copy()
+        if na >= 0:
+            ang = ang - q_hist[:, 3 * na + 2]
+            vel = vel - v_hist[:, 3 * na + 2]
+        return ang, vel
+
+    def drive_torque(self, traj: object, joint: str) -> FloatArray:
+        """Torque (N m) the drive of a prescribed joint delivers to body ``b``, (n_t,)."""
+        time = traj.time  # type: ignore[attr-defined]
+        for dof, _, _, name in self.prescribed:
+            if name == joint:
+                return np.array([
+                    self.reactions(q, v, vd, lam, t)[dof]
+                    for q, v, vd, lam, t in zip(traj.q, traj.v, traj.vdot, traj.lam, time)  # type: ignore[attr-defined]
+                ])
+        for c in self.cons:
+            if c.joint == joint and c.kind == "rotation":
+                return -np.asarray(traj.lam)[:, c.row]  # type: ignore[attr-defined]
+        raise KeyError(f"joint '{joint}' has no drive")
+
+    def element_section_forces(self, q_hist: FloatArray) -> FloatArray:
+        """Section forces [N, V, M] at every element midpoint, (n_t, n_el, 3)."""
+        n_t = q_hist.shape[0]
+        qe = q_hist[:, self.edofs].reshape(-1, 6)
+        L0 = np.tile(self.L0, n_t)
+        sf = beam2d.section_forces(qe, L0, np.tile(self.EA, n_t), np.tile(self.GA, n_t), np.tile(self.EI, n_t))
+        return sf.reshape(n_t, len(self.L0), 3)
+
+    def static_residual(self, q: FloatArray, lam: FloatArray, t: float, factor: float
+                        ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Static residual F_int + G^T lam - factor f_ext on the free DOFs, constraints, tangent."""
+        F, K, _ = self.internal_force(q, None, tangent=True)
+        assert K is not None
+        r = F - factor * self.external_force(q, t)
+        g = np.zeros(0)
+        if self.n_con:
+            r += self.constraint_jacobian_full(q).T @ lam
+            g = self.constraint_values(q, t)
+            K = K + self._constraint_hessian(q, lam)
+        return r[self.free], g, K
