@@ -270,8 +270,8 @@ def _evaluate(node: Node, t: FloatArray) -> Jet:
         return _chain(u, np.log(u[0]), 1 / u[0], -1 / u[0] ** 2)
     if op == "sqrt":
         u = args[0]
-        s = np.sqrt(u[0])
-        return _chain(u, s, 0.5 / s, -0.25 / s**3)
+        root = np.sqrt(u[0])
+        return _chain(u, root, 0.5 / root, -0.25 / root**3)
     if op == "abs":
         u = args[0]
         sign = np.sign(u[0])
