@@ -1,0 +1,253 @@
+"""Read a serial arm (standard D-H table, links, joint laws) from a TOML model file.
+
+Format (every quantity may carry a unit; bare numbers are SI)::
+
+    [arm]
+    name = "percussion_arm"
+    gravity = [0, 0, "-9.81 m/s^2"]     # base-frame acceleration vector (default 0, 0, -9.81)
+    move_time = "0.238 s"
+    end_time = "0.4 s"
+    tool = ["0 mm", "0 mm", "0 mm"]     # tool point (stick tip) in the last D-H frame (default 0)
+
+    [materials.aluminium]               # see flexdyn.model.library
+    E = "70 GPa"
+    nu = 0.33
+    rho = "2700 kg/m^3"
+
+    [sections.box25]
+    type = "hollow_rectangle"
+    height = "25 mm"
+    width = "25 mm"
+    thickness = "1.5 mm"
+
+    [[links]]                           # from the base outwards; joint i turns link i
+    name = "upper_arm"
+    a = "0.42 m"                        # standard D-H: Rz(theta) Tz(d) Tx(a) Rx(alpha)
+    alpha = "0 deg"
+    d = "0 m"                           # default 0
+    theta_offset = "-30 deg"            # joint angle at q = 0 (default 0)
+    model = "flexible"                  # or "rigid"
+    section = "box25"
+    material = "aluminium"
+    mass = "0.34 kg"                    # total link mass: lumped mass = mass - rho A L ...
+    # lumped_mass = "0.18 kg"           # ... or the lumped mass itself (not both)
+    lumped_position = 1.0               # fraction of the link from its proximal joint (default 1)
+
+    [links.joint]
+    name = "shoulder"
+    law = "polynomial"                  # q(t) = sum c_k t^k for 0 <= t <= duration
+    coefficients = [0, 0, -34.2, 95.8]  # c_k in (angle_unit)/s^k
+    angle_unit = "rad"                  # or "deg" (default "rad")
+    duration = "0.238 s"
+    hold = true                         # hold the end angle after duration (default true)
+
+A rigid link without a section gives ``mass``, ``center_of_mass`` (3 lengths, link frame) and
+``inertia`` (``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` about the centre of mass, link axes) instead.
+Every problem in the file is collected and reported at once, each naming the field, the value,
+its unit and the rule broken.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexdyn.errors import ModelError, ProblemCollector
+from flexdyn.model.fields import TableReader, describe, load_toml
+from flexdyn.model.library import parse_materials, parse_sections
+from flexdyn.model.material import Material
+from flexdyn.model.sections import Section
+from flexdyn.model.serial_arm import DHParameters, PolynomialSignal, RigidBodyInertia, SerialArm, SerialLink
+
+__all__ = ["load_serial_arm", "serial_arm_from_dict"]
+
+_ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
+
+
+def load_serial_arm(path: str | Path, *, extra_tables: Iterable[str] = ()) -> SerialArm:
+    """Load a serial arm from a TOML file.
+
+    Parameters
+    ----------
+    path
+        The model file.
+    extra_tables
+        Further top-level keys that other readers handle (e.g. ``"pan"`` for the percussion
+        study); any other unknown key is reported as misspelt.
+
+    Raises
+    ------
+    ModelError
+        With every problem of the file, each naming its field, value, unit and rule.
+    """
+    return serial_arm_from_dict(load_toml(path), source=str(path), extra_tables=extra_tables)
+
+
+def serial_arm_from_dict(data: Mapping[str, Any], *, source: str | None = None, extra_tables: Iterable[str] = ()) -> SerialArm:
+    """Build a `SerialArm` from a parsed TOML document (see the module docstring)."""
+    c = ProblemCollector(source)
+    root = TableReader(data, "", c)
+    arm_r = root.subtable("arm", required=True)
+    materials = parse_materials(root.raw("materials"), c)
+    sections = parse_sections(root.raw("sections"), c)
+    name = "arm"
+    gravity: list[float] | None = [0.0, 0.0, -9.81]
+    tool: list[float] | None = [0.0, 0.0, 0.0]
+    move_time = end_time = math.nan
+    if arm_r is not None:
+        name = arm_r.string("name", default="arm") or "arm"
+        if arm_r.has("gravity"):
+            gravity = arm_r.vector("gravity", "acceleration", (3,))
+        if arm_r.has("tool"):
+            tool = arm_r.vector("tool", "length", (3,))
+        move_time = arm_r.quantity("move_time", "time", positive=True)
+        end_time = arm_r.quantity("end_time", "time", positive=True)
+        if math.isfinite(move_time) and math.isfinite(end_time) and end_time < move_time:
+            arm_r.problem("end_time", f"= {end_time:g} s must not come before move_time = {move_time:g} s")
+        arm_r.unknown_keys()
+
+    raw_links = root.raw("links")
+    links: list[SerialLink] = []
+    laws: list[PolynomialSignal] = []
+    if raw_links is None:
+        c.add("links: missing; expected an array of tables [[links]], one per joint, from the base outwards")
+    elif not isinstance(raw_links, list) or not raw_links:
+        c.add(f"links = {describe(raw_links)}: expected a non-empty array of tables [[links]]")
+    else:
+        for i, table in enumerate(raw_links):
+            parsed = _parse_link(i, table, materials, sections, c)
+            if parsed is not None:
+                links.append(parsed[0])
+                laws.append(parsed[1])
+    root.unknown_keys(extra_known=tuple(extra_tables))
+    c.raise_if_any()
+    try:
+        return SerialArm(
+            name=name,
+            links=tuple(links),
+            joint_laws=tuple(laws),
+            tool=np.asarray(tool, dtype=float),
+            gravity=np.asarray(gravity, dtype=float),
+            move_time=move_time,
+            end_time=end_time,
+        )
+    except ModelError as exc:
+        raise ModelError(exc.problems, source) from None
+
+
+def _parse_link(
+    index: int,
+    table: Any,
+    materials: Mapping[str, Material],
+    sections: Mapping[str, Section],
+    c: ProblemCollector,
+) -> tuple[SerialLink, PolynomialSignal] | None:
+    r = TableReader(table, f"links[{index}]", c)
+    before = len(c.problems)
+    name = r.string("name", default=f"link{index + 1}") or f"link{index + 1}"
+    a = r.quantity("a", "length")
+    alpha = r.quantity("alpha", "angle")
+    d = r.quantity("d", "length", default=0.0)
+    theta_offset = r.quantity("theta_offset", "angle", default=0.0)
+    kind = r.string("model", ("rigid", "flexible"), default="rigid")
+    section: Section | None = None
+    material: Material | None = None
+    if r.has("section"):
+        sec_name = r.raw("section")
+        if not isinstance(sec_name, str) or sec_name not in sections:
+            c.add(r.unknown_name_message("section", str(sec_name), list(sections)))
+        else:
+            section = sections[sec_name]
+    if r.has("material"):
+        mat_name = r.raw("material")
+        if not isinstance(mat_name, str) or mat_name not in materials:
+            c.add(r.unknown_name_message("material", str(mat_name), list(materials)))
+        else:
+            material = materials[mat_name]
+    if kind == "flexible" and not (r.has("section") and r.has("material")):
+        r.problem("model", "= 'flexible' needs a section and a material")
+    lumped_position = r.number("lumped_position", default=1.0, minimum=0.0, maximum=1.0)
+    total_mass = r.optional_quantity("mass", "mass", positive=True)
+    lumped = r.optional_quantity("lumped_mass", "mass", nonnegative=True)
+    body: RigidBodyInertia | None = None
+    has_beam = r.has("section") or r.has("material")
+    if has_beam:
+        if total_mass is not None and lumped is not None:
+            r.problem("mass", "give either mass (total) or lumped_mass, not both")
+        if r.has("center_of_mass") or r.has("inertia"):
+            r.problem("inertia", "center_of_mass and inertia are derived from the section; give them only for a link without one")
+        length = math.hypot(a, d)
+        if total_mass is not None and section is not None and material is not None and math.isfinite(length):
+            beam = material.rho * section.A * length
+            lumped = total_mass - beam
+            if lumped < 0:
+                r.problem(
+                    "mass",
+                    f"= {total_mass:g} kg is below the beam's own mass rho A L = {beam:.6g} kg "
+                    f"(section '{section.name}', material '{material.name}', L = {length:g} m); "
+                    "use a lighter section or a larger mass",
+                )
+    else:
+        if lumped is not None:
+            r.problem("lumped_mass", "a link without a section gives mass, center_of_mass and inertia instead")
+        if total_mass is None:
+            r.problem("mass", "missing; a link without a section needs mass (kg), center_of_mass (m) and inertia (kg m^2)")
+        com = r.vector("center_of_mass", "length", (3,))
+        inertia6 = r.vector("inertia", "mass_inertia", (6,))
+        if total_mass is not None and com is not None and inertia6 is not None:
+            ixx, iyy, izz, ixy, ixz, iyz = inertia6
+            inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+            body = RigidBodyInertia(mass=total_mass, center_of_mass=np.asarray(com), inertia=inertia)
+    law = _parse_joint(r, name, c)
+    r.unknown_keys()
+    if len(c.problems) > before or law is None:
+        return None
+    try:
+        link = SerialLink(
+            name=name,
+            dh=DHParameters(a=a, alpha=alpha, d=d, theta_offset=theta_offset),
+            flexible=kind == "flexible",
+            section=section,
+            material=material,
+            lumped_mass=0.0 if lumped is None else lumped,
+            lumped_position=lumped_position,
+            body=body,
+        )
+    except ModelError as exc:
+        for problem in exc.problems:
+            c.add(f"links[{index}]: {problem}")
+        return None
+    return link, law
+
+
+def _parse_joint(r: TableReader, link_name: str, c: ProblemCollector) -> PolynomialSignal | None:
+    j = r.subtable("joint", required=True)
+    if j is None:
+        return None
+    before = len(c.problems)
+    name = j.string("name", default=f"joint_{link_name}") or f"joint_{link_name}"
+    j.string("law", ("polynomial",))
+    unit = j.string("angle_unit", tuple(_ANGLE_UNITS), default="rad")
+    scale = _ANGLE_UNITS.get(unit or "rad", 1.0)
+    raw = j.raw("coefficients")
+    coeffs: list[float] = []
+    if raw is None:
+        j.problem("coefficients", f"missing; expected a list of numbers c_k in {unit}/s^k")
+    elif not isinstance(raw, list) or not raw:
+        j.problem("coefficients", f"= {describe(raw)}: expected a non-empty list of numbers c_k in {unit}/s^k")
+    else:
+        for k, value in enumerate(raw):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                c.add(f"{j.field('coefficients')}[{k}] = {describe(value)}: expected a finite number in {unit}/s^{k}")
+            else:
+                coeffs.append(float(value) * scale)
+    duration = j.quantity("duration", "time", positive=True)
+    hold = j.boolean("hold", default=True)
+    j.unknown_keys()
+    if len(c.problems) > before:
+        return None
+    return PolynomialSignal(name=name, coefficients=tuple(coeffs), duration=duration, hold=hold)

@@ -1,0 +1,219 @@
+"""Rigid-body dynamics of serial arms: Newton-Euler inverse dynamics and a Lagrangian check.
+
+Two independent routes to the joint torques ``tau`` of the equation of motion
+
+    M(q) qdd + C(q, qd) qd + g(q) = tau,
+
+1. `inverse_dynamics_rnea`: the recursive Newton-Euler algorithm (velocities and accelerations
+   outwards, forces and moments inwards), with gravity entered as an upward base acceleration;
+2. `inverse_dynamics_lagrange`: the mass matrix assembled from the link Jacobians
+   ``M = sum_i m_i Jv_i^T Jv_i + Jw_i^T R_i I_i R_i^T Jw_i``, the Coriolis/centrifugal vector from
+   the Christoffel symbols of M (its partial derivatives by central differences), and the gravity
+   vector ``g = -sum_i m_i Jv_i^T g_vec`` (the gradient of the potential ``V = -sum m_i g_vec . p_ci``).
+
+Sign conventions: ``tau_i`` is the torque the actuator of joint ``i`` applies to link ``i`` about
+``z_{i-1}`` (positive in the positive joint sense); ``gravity`` is the acceleration vector, e.g.
+``(0, 0, -9.81)`` m/s^2. Every function is vectorised over leading (time) axes of ``q``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexdyn.kinematics.serial import forward_kinematics, point_jacobians, point_positions
+from flexdyn.model.serial_arm import SerialArm
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "inverse_dynamics_rnea",
+    "mass_matrix",
+    "gravity_vector",
+    "coriolis_vector",
+    "inverse_dynamics_lagrange",
+    "kinetic_energy",
+    "potential_energy",
+    "tool_path",
+]
+
+
+def _as_batch(q: FloatArray, n: int, what: str) -> FloatArray:
+    arr = np.asarray(q, dtype=float)
+    if arr.shape[-1:] != (n,):
+        raise ValueError(f"{what} must have a last axis of length {n} (one value per joint), got shape {arr.shape}")
+    return arr
+
+
+def inverse_dynamics_rnea(
+    arm: SerialArm, q: FloatArray, qd: FloatArray, qdd: FloatArray, *, gravity: FloatArray | None = None
+) -> FloatArray:
+    """Joint torques by the recursive Newton-Euler algorithm.
+
+    Parameters
+    ----------
+    arm
+        The arm (D-H table and link mass properties).
+    q, qd, qdd
+        Joint angles (rad), rates (rad/s) and accelerations (rad/s^2), shape ``batch + (n,)``.
+    gravity
+        Gravitational acceleration in base axes, m/s^2; default ``arm.gravity``.
+
+    Returns
+    -------
+    ndarray
+        Joint torques, N m, shape ``batch + (n,)``.
+
+    Notes
+    -----
+    All vectors are in base axes. Outward for link i: ``w_i = w_{i-1} + z_{i-1} qd_i``,
+    ``dw_i = dw_{i-1} + z_{i-1} qdd_i + w_{i-1} x z_{i-1} qd_i``, origin acceleration
+    ``a_i = a_{i-1} + dw_i x r_i + w_i x (w_i x r_i)`` (``r_i = o_i - o_{i-1}``, ``a_0 = -gravity``),
+    centre-of-mass acceleration likewise. Inward: ``f_i = m_i a_ci + f_{i+1}``,
+    ``n_i = I_i dw_i + w_i x I_i w_i + (c_i - o_{i-1}) x m_i a_ci + n_{i+1} + r_i x f_{i+1}``
+    (moments about ``o_{i-1}``), ``tau_i = z_{i-1} . n_i``.
+    """
+    n = arm.n_joints
+    q = _as_batch(q, n, "q")
+    qd = _as_batch(qd, n, "qd")
+    qdd = _as_batch(qdd, n, "qdd")
+    q, qd, qdd = np.broadcast_arrays(q, qd, qdd)
+    g = arm.gravity if gravity is None else np.asarray(gravity, dtype=float)
+    masses, coms, inertias = arm.inertial_arrays()
+    frames = forward_kinematics(arm.dh, q)
+    batch = q.shape[:-1]
+    z = frames[..., :, :3, 2]
+    o = frames[..., :, :3, 3]
+    R = frames[..., :, :3, :3]
+
+    w = np.zeros(batch + (3,))
+    dw = np.zeros(batch + (3,))
+    acc = np.broadcast_to(-g, batch + (3,)).copy()
+    forces = []
+    moments_c = []  # inertial moment about the centre of mass, base axes
+    lever_c = []
+    for i in range(n):
+        zi = z[..., i, :]
+        w_prev = w
+        w = w_prev + zi * qd[..., i, None]
+        dw = dw + zi * qdd[..., i, None] + np.cross(w_prev, zi) * qd[..., i, None]
+        r = o[..., i + 1, :] - o[..., i, :]
+        acc = acc + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        Ri = R[..., i + 1, :, :]
+        rc = Ri @ coms[i]  # centre of mass relative to o_i
+        a_c = acc + np.cross(dw, rc) + np.cross(w, np.cross(w, rc))
+        I_world = Ri @ inertias[i] @ np.swapaxes(Ri, -1, -2)
+        Iw = np.einsum("...ij,...j->...i", I_world, w)
+        N = np.einsum("...ij,...j->...i", I_world, dw) + np.cross(w, Iw)
+        forces.append(masses[i] * a_c)
+        moments_c.append(N)
+        lever_c.append(r + rc)  # c_i - o_{i-1}
+
+    tau = np.zeros(batch + (n,))
+    f_next = np.zeros(batch + (3,))
+    n_next = np.zeros(batch + (3,))
+    for i in range(n - 1, -1, -1):
+        r = o[..., i + 1, :] - o[..., i, :]
+        f_i = forces[i] + f_next
+        n_i = moments_c[i] + np.cross(lever_c[i], forces[i]) + n_next + np.cross(r, f_next)
+        tau[..., i] = np.einsum("...j,...j->...", z[..., i, :], n_i)
+        f_next, n_next = f_i, n_i
+    return tau
+
+
+def _link_jacobians(arm: SerialArm, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    masses, coms, inertias = arm.inertial_arrays()
+    frames = forward_kinematics(arm.dh, q)
+    positions, jacs = point_jacobians(frames, coms)
+    return frames, positions, jacs
+
+
+def mass_matrix(arm: SerialArm, q: FloatArray) -> FloatArray:
+    """Joint-space mass matrix ``M(q)`` from the link Jacobians, kg m^2, shape ``batch + (n, n)``.
+
+    ``M = sum_i m_i Jv_i^T Jv_i + Jw_i^T (R_i I_i R_i^T) Jw_i`` with ``Jv_i`` the Jacobian of
+    link i's centre of mass and ``Jw_i`` its angular Jacobian.
+    """
+    q = _as_batch(q, arm.n_joints, "q")
+    masses, _, inertias = arm.inertial_arrays()
+    frames, _, jacs = _link_jacobians(arm, q)
+    Jv = jacs[..., :3, :]
+    Jw = jacs[..., 3:, :]
+    R = frames[..., 1:, :3, :3]
+    I_world = R @ inertias @ np.swapaxes(R, -1, -2)
+    M = np.einsum("i,...iaj,...iak->...jk", masses, Jv, Jv)
+    M += np.einsum("...iaj,...iab,...ibk->...jk", Jw, I_world, Jw)
+    return 0.5 * (M + np.swapaxes(M, -1, -2))
+
+
+def potential_energy(arm: SerialArm, q: FloatArray, *, gravity: FloatArray | None = None) -> FloatArray:
+    """Gravitational potential ``V = -sum_i m_i gravity . p_ci``, J, shape ``batch``."""
+    q = _as_batch(q, arm.n_joints, "q")
+    g = arm.gravity if gravity is None else np.asarray(gravity, dtype=float)
+    masses, coms, _ = arm.inertial_arrays()
+    frames = forward_kinematics(arm.dh, q)
+    p = np.stack([point_positions(frames, i + 1, coms[i]) for i in range(arm.n_joints)], axis=-2)
+    return -np.einsum("i,...ia,a->...", masses, p, g)
+
+
+def gravity_vector(arm: SerialArm, q: FloatArray, *, gravity: FloatArray | None = None) -> FloatArray:
+    """Generalised gravity forces ``g(q) = dV/dq = -sum_i m_i Jv_i^T gravity``, N m, ``batch + (n,)``."""
+    q = _as_batch(q, arm.n_joints, "q")
+    g = arm.gravity if gravity is None else np.asarray(gravity, dtype=float)
+    masses, _, _ = arm.inertial_arrays()
+    _, _, jacs = _link_jacobians(arm, q)
+    return -np.einsum("i,...iaj,a->...j", masses, jacs[..., :3, :], g)
+
+
+def mass_matrix_derivatives(arm: SerialArm, q: FloatArray, *, step: float = 1e-6) -> FloatArray:
+    """``dM/dq_k`` by central differences, shape ``batch + (n, n, n)`` (last axis k).
+
+    The truncation error is ``step^2/6 |d^3M/dq^3|`` and the round-off ``~eps |M| / step``; with
+    ``step = 1e-6`` both are below ``1e-9 |M|``.
+    """
+    q = _as_batch(q, arm.n_joints, "q")
+    n = arm.n_joints
+    eye = np.eye(n) * step
+    plus = mass_matrix(arm, q[..., None, :] + eye)  # batch + (k, n, n)
+    minus = mass_matrix(arm, q[..., None, :] - eye)
+    dM = (plus - minus) / (2.0 * step)
+    return np.moveaxis(dM, -3, -1)
+
+
+def coriolis_vector(arm: SerialArm, q: FloatArray, qd: FloatArray, *, step: float = 1e-6) -> FloatArray:
+    """Coriolis and centrifugal torques ``C(q, qd) qd`` from the Christoffel symbols of M, N m.
+
+    ``(C qd)_i = sum_jk c_ijk qd_j qd_k`` with ``c_ijk = (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) / 2``.
+    """
+    q = _as_batch(q, arm.n_joints, "q")
+    qd = _as_batch(qd, arm.n_joints, "qd")
+    dM = mass_matrix_derivatives(arm, q, step=step)  # [..., i, j, k] = dM_ij / dq_k
+    christoffel = 0.5 * (dM + np.swapaxes(dM, -1, -2) - np.moveaxis(dM, -1, -3))
+    return np.einsum("...ijk,...j,...k->...i", christoffel, qd, qd)
+
+
+def inverse_dynamics_lagrange(
+    arm: SerialArm, q: FloatArray, qd: FloatArray, qdd: FloatArray, *, step: float = 1e-6
+) -> FloatArray:
+    """Joint torques ``M qdd + C qd + g`` from the Lagrangian quantities (independent of RNEA), N m."""
+    q = _as_batch(q, arm.n_joints, "q")
+    M = mass_matrix(arm, q)
+    return (
+        np.einsum("...ij,...j->...i", M, np.asarray(qdd, dtype=float))
+        + coriolis_vector(arm, q, qd, step=step)
+        + gravity_vector(arm, q)
+    )
+
+
+def kinetic_energy(arm: SerialArm, q: FloatArray, qd: FloatArray) -> FloatArray:
+    """``T = qd^T M(q) qd / 2``, J, shape ``batch``."""
+    M = mass_matrix(arm, q)
+    qd = np.asarray(qd, dtype=float)
+    return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
+
+
+def tool_path(arm: SerialArm, q: FloatArray) -> FloatArray:
+    """Base-frame positions of the arm's tool point (stick tip), m, shape ``batch + (3,)``."""
+    q = _as_batch(q, arm.n_joints, "q")
+    frames = forward_kinematics(arm.dh, q)
+    return point_positions(frames, arm.n_joints, arm.tool)
