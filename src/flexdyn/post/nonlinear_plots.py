@@ -1,0 +1,56 @@
+"""Plots for the nonlinear studies: time histories of two or more models on one axis.
+
+Plot functions take the data and an optional ``ax``, compute nothing, and return the figure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def _axes(ax: Any) -> tuple[Any, Any]:
+    if ax is not None:
+        return ax.figure, ax
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, new_ax = plt.subplots(figsize=(7.0, 4.2), constrained_layout=True)
+    return fig, new_ax
+
+
+def plot_histories(
+    curves: Sequence[tuple[str, FloatArray, FloatArray]],
+    *,
+    ylabel: str,
+    title: str,
+    xlabel: str = "time t [s]",
+    styles: Sequence[str] | None = None,
+    ax: Any = None,
+) -> Any:
+    """One line per ``(label, time, values)``; axis labels carry the units. Returns the figure."""
+    fig, ax = _axes(ax)
+    for k, (label, t, y) in enumerate(curves):
+        style = styles[k] if styles is not None and k < len(styles) else "-"
+        ax.plot(t, y, style, label=label, linewidth=1.4)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    return fig
+
+
+def save(fig: Any, path: Any) -> None:
+    """Write ``fig`` as PNG (150 dpi) and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
