@@ -128,7 +128,7 @@ def parse_signal(value: Any, field: str, use: str, collector: ProblemCollector, 
         elif kind == "cubic":
             raw = r.raw("coefficients")
             if not (isinstance(raw, list) and len(raw) == 4 and all(_is_number(c) for c in raw)):
-                r.problem("coefficients", f"= {describe(raw)}: expected 4 numbers [c0, c1, c2, c3] in SI units (unit/s^k)")
+                r.collector.add(f"{r.field('coefficients')} = {describe(raw)}: expected 4 numbers [c0, c1, c2, c3] in SI units (unit/s^k)")
             elif len(collector.problems) == before:
                 signal = CubicSignal(name=label, coefficients=tuple(float(c) for c in raw))  # type: ignore[arg-type]
         elif kind == "sine_ramp":
@@ -148,7 +148,7 @@ def parse_signal(value: Any, field: str, use: str, collector: ProblemCollector, 
             if text is None:
                 r.problem("expression", "missing; expected a string expression of t, e.g. \"0.5 + 0.1*sin(2*pi*t)\"")
             elif not isinstance(text, str):
-                r.problem("expression", f"= {describe(text)}: expected a string expression of t")
+                r.collector.add(f"{r.field('expression')} = {describe(text)}: expected a string expression of t")
             else:
                 expression = Expression(text=text, field=r.field("expression"))
                 signal = ExpressionSignal(name=label, expression=expression)
@@ -169,7 +169,7 @@ def _quantity_list(r: TableReader, key: str, dimension: str, collector: ProblemC
         r.problem(key, f"missing; expected a list of quantities ({dimension})")
         return None
     if not isinstance(raw, list):
-        r.problem(key, f"= {describe(raw)}: expected a list of quantities ({dimension})")
+        r.collector.add(f"{r.field(key)} = {describe(raw)}: expected a list of quantities ({dimension})")
         return None
     if len(raw) > MAX_TABLE_POINTS:
         r.problem(key, f"has {len(raw)} entries; at most {MAX_TABLE_POINTS} allowed")
@@ -192,7 +192,7 @@ class _Loader:
     def bounded(self, r: TableReader, key: str, dimension: str, **kw: Any) -> float:
         value = r.quantity(key, dimension, **kw)
         if math.isfinite(value) and abs(value) > MAX_MAGNITUDE:
-            r.problem(key, f"= {value:g} (SI) exceeds {MAX_MAGNITUDE:g}; check the unit")
+            r.collector.add(f"{r.field(key)} = {value:g} (SI) exceeds {MAX_MAGNITUDE:g}; check the unit")
             return math.nan
         return value
 
@@ -203,7 +203,7 @@ class _Loader:
                 r.problem(key, "missing; expected the name of a point defined in [points]")
             return None
         if not isinstance(raw, str):
-            r.problem(key, f"= {describe(raw)}: expected the name of a point")
+            r.collector.add(f"{r.field(key)} = {describe(raw)}: expected the name of a point")
             return None
         if raw not in self.points:
             self.c.add(r.unknown_name_message(key, raw, sorted(self.points)))
@@ -224,7 +224,7 @@ class _Loader:
                 return False, None
             return True, None
         if not isinstance(raw, str):
-            r.problem(key, f"= {describe(raw)}: expected a body name or \"ground\"")
+            r.collector.add(f"{r.field(key)} = {describe(raw)}: expected a body name or \"ground\"")
             return False, None
         if raw == GROUND:
             if not allow_ground:
@@ -235,7 +235,7 @@ class _Loader:
             self.c.add(r.unknown_name_message(key, raw, sorted(self.body_points)))
             return False, None
         if point not in self.body_points[raw]:
-            r.problem(key, f"= {raw!r} does not carry point '{point}' (it carries {', '.join(self.body_points[raw])})")
+            r.collector.add(f"{r.field(key)} = {raw!r} does not carry point '{point}' (it carries {', '.join(self.body_points[raw])})")
             return False, None
         return True, raw
 
@@ -328,7 +328,7 @@ class _Loader:
             if xy is None:
                 continue
             if any(abs(v) > MAX_COORDINATE for v in xy):
-                r.problem(key, f"= {describe(table[key])}: coordinates beyond {MAX_COORDINATE:g} m; check the unit")
+                r.collector.add(f"{r.field(key)} = {describe(table[key])}: coordinates beyond {MAX_COORDINATE:g} m; check the unit")
                 continue
             self.points[key] = (xy[0], xy[1])
 
@@ -346,7 +346,7 @@ class _Loader:
         self, value: Any, materials: dict[str, Any], sections: dict[str, Any], raw_m: Any, raw_s: Any
     ) -> list[Body]:
         tables = _named_tables(value, "bodies", self.c)
-        if value is None:
+        if value is None or (isinstance(value, Mapping) and not value):
             self.c.add("bodies: missing; expected at least one table [bodies.NAME]")
         bodies: list[Body] = []
         for name, table in tables.items():
@@ -409,7 +409,7 @@ class _Loader:
         elif not (isinstance(seg_raw, list) and seg_raw and all(
             isinstance(s, list) and len(s) == 2 and all(isinstance(p, str) for p in s) for s in seg_raw
         )):
-            r.problem("segments", f"= {describe(seg_raw)}: expected a non-empty list of point-name pairs")
+            r.collector.add(f"{r.field('segments')} = {describe(seg_raw)}: expected a non-empty list of point-name pairs")
         elif len(seg_raw) > MAX_OBJECTS:
             r.problem("segments", f"has {len(seg_raw)} segments; at most {MAX_OBJECTS} allowed")
         else:
@@ -445,7 +445,7 @@ class _Loader:
         raw_extra = r.raw("extra_masses")
         if raw_extra is not None:
             if not isinstance(raw_extra, list) or len(raw_extra) > MAX_OBJECTS:
-                r.problem("extra_masses", f"= {describe(raw_extra)}: expected a list of {{ point, mass, inertia }} tables")
+                r.collector.add(f"{r.field('extra_masses')} = {describe(raw_extra)}: expected a list of {{ point, mass, inertia }} tables")
             else:
                 for i, item in enumerate(raw_extra):
                     er = TableReader(item, f"{r.field('extra_masses')}[{i}]", self.c)
@@ -498,7 +498,7 @@ class _Loader:
                 if len(bodies) == 2 and bodies[0] == bodies[1]:
                     r.problem("bodies", f"joins body '{bodies[0]}' to itself")
             else:
-                r.problem("bodies", f"= {describe(raw_bodies)}: expected one or two body names")
+                r.collector.add(f"{r.field('bodies')} = {describe(raw_bodies)}: expected one or two body names")
             moving = [b for b in bodies if b != GROUND]
             if bodies and not moving:
                 r.problem("bodies", "joins the ground to the ground")
@@ -537,7 +537,7 @@ class _Loader:
             if hydraulic is not None:
                 for key in ("bore", "rod", "stroke", "min_length"):
                     if getattr(hydraulic, key) > MAX_COORDINATE:
-                        r.problem(key, f"= {getattr(hydraulic, key):g} m exceeds {MAX_COORDINATE:g} m; check the unit")
+                        r.collector.add(f"{r.field(key)} = {getattr(hydraulic, key):g} m exceeds {MAX_COORDINATE:g} m; check the unit")
             barrel_mass = self.bounded(r, "barrel_mass", "mass", nonnegative=True, default=0.0)
             rod_mass = self.bounded(r, "rod_mass", "mass", nonnegative=True, default=0.0)
             count = r.integer("count", min=1, max=100, default=1)
@@ -589,7 +589,7 @@ class _Loader:
 
     def read_cases(self, value: Any, gravity: tuple[float, float]) -> dict[str, LoadCase]:
         cases: dict[str, LoadCase] = {}
-        if value is None:
+        if value is None or (isinstance(value, Mapping) and not value):
             self.c.add("cases: missing; expected at least one table [cases.NAME]")
         for name, table in _named_tables(value, "cases", self.c).items():
             r = TableReader(table, f"cases.{name}", self.c)
@@ -606,7 +606,7 @@ class _Loader:
             if drive is None:
                 drive = {}
             if not isinstance(drive, Mapping):
-                r.problem("drive", f"= {describe(drive)}: expected a table of CYLINDER_OR_PIN = signal")
+                r.collector.add(f"{r.field('drive')} = {describe(drive)}: expected a table of CYLINDER_OR_PIN = signal")
             else:
                 pins_with_ref = set()
                 joints = self.root.table.get("joints")
