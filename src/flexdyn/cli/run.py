@@ -1,0 +1,188 @@
+"""``flexdyn run MODEL --case NAME --method rigid --out DIR``: simulate one load case.
+
+Writes into DIR (atomically: a failed run leaves any previous DIR untouched):
+
+``results.csv``         time, every named point's position, cylinder lengths, forces and
+                        pressures, driven joints' angles and torques
+``signals.csv``         every signal of the result (adds pin forces, energies, powers)
+``summary.json``        the run in numbers (extremes, power balance, solver counters)
+``end_effector_path.png`` and ``cylinder_forces.png``
+
+Methods
+-------
+`METHODS` maps a method name to ``run(mechanism, case, args) -> SimulationResult``. The rigid
+method is built in. Other methods plug in as modules listed in `METHOD_PLUGINS`; each module
+defines ``METHOD`` (its name), ``add_arguments(group)`` (its options, e.g. ``--flexible``,
+``--solver``) and ``run(mechanism, case, args)``. Modules that do not exist yet are skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json
+from flexdyn.model.mechanism import LoadCase, Mechanism
+from flexdyn.model.mechanism_loader import load_mechanism
+from flexdyn.results import SimulationResult
+
+MethodFunction = Callable[[Mechanism, LoadCase, argparse.Namespace], SimulationResult]
+
+METHOD_PLUGINS = ("flexdyn.ked.method", "flexdyn.nonlinear.method")
+
+
+def _run_rigid(mechanism: Mechanism, case: LoadCase, args: argparse.Namespace) -> SimulationResult:
+    from flexdyn.rigid.simulate import simulate_rigid
+
+    return simulate_rigid(mechanism, case.name, progress=not getattr(args, "quiet", False))
+
+
+METHODS: dict[str, MethodFunction] = {"rigid": _run_rigid}
+
+
+def _plugins() -> list[Any]:
+    modules = []
+    for name in METHOD_PLUGINS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue
+            raise
+        modules.append(module)
+    return modules
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("run", help="simulate a load case of a mechanism model")
+    p.add_argument("model", type=Path, help="mechanism model file (TOML)")
+    p.add_argument("--case", metavar="NAME", help="load case (required if the model has several)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (replaced atomically)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    methods = dict(METHODS)
+    for module in _plugins():
+        group = p.add_argument_group(f"method {module.METHOD}")
+        module.add_arguments(group)
+        methods[module.METHOD] = module.run
+    p.add_argument("--method", choices=sorted(methods), default="rigid", help="simulation method (default rigid)")
+    p.set_defaults(handler=run, _methods=methods)
+
+
+def run(args: argparse.Namespace) -> int:
+    mechanism = load_mechanism(args.model)
+    case = mechanism.case(args.case)
+    methods: dict[str, MethodFunction] = getattr(args, "_methods", METHODS)
+    result = methods[args.method](mechanism, case, args)
+    with atomic_output_dir(args.out) as work:
+        write_outputs(result, mechanism, work, plots=not args.no_plots)
+    print(f"flexdyn run: {mechanism.name} / {case.name} ({args.method}): {len(result.time)} steps in "
+          f"{result.stats.wall_time_s:.2f} s -> {args.out}")
+    return 0
+
+
+def results_table(result: SimulationResult) -> tuple[list[str], list[np.ndarray]]:
+    """Columns of results.csv: time, point positions, cylinder lengths/forces/pressures, drives."""
+    header = ["time [s]"]
+    columns: list[np.ndarray] = [result.time]
+    for name in result.names("point"):
+        xy = np.asarray(result[f"point:{name}"])
+        header += [f"{name}_x [m]", f"{name}_y [m]"]
+        columns += [xy[:, 0], xy[:, 1]]
+    for kind, unit in (("cylinder_length", "m"), ("cylinder_force", "N"), ("cylinder_pressure", "Pa")):
+        for name in result.names(kind):
+            header.append(f"{kind}:{name} [{unit}]")
+            columns.append(np.asarray(result[f"{kind}:{name}"]))
+    for name in result.names("joint_angle"):
+        header += [f"joint_angle:{name} [rad]", f"joint_torque:{name} [N m]"]
+        columns += [np.asarray(result[f"joint_angle:{name}"]), np.asarray(result[f"joint_torque:{name}"])]
+    return header, columns
+
+
+def summary(result: SimulationResult, mechanism: Mechanism) -> dict[str, Any]:
+    """The numbers of a run for summary.json."""
+    meta = dict(result.meta)
+    point = str(meta.get("end_effector"))
+    xy = np.asarray(result[f"point:{point}"])
+    out: dict[str, Any] = {
+        "method": result.method,
+        "model": mechanism.name,
+        "case": meta.get("case"),
+        "time_span_s": [float(result.time[0]), float(result.time[-1])],
+        "steps": len(result.time),
+        "end_effector": {
+            "point": point,
+            "start_m": xy[0].tolist(),
+            "end_m": xy[-1].tolist(),
+            "range_x_m": float(np.ptp(xy[:, 0])),
+            "range_y_m": float(np.ptp(xy[:, 1])),
+        },
+        "cylinders": {},
+        "joints": {},
+        "solver": {
+            "steps": result.stats.steps,
+            "newton_iterations": result.stats.newton_iterations,
+            "factorizations": result.stats.factorizations,
+            "wall_time_s": result.stats.wall_time_s,
+            "success": result.stats.success,
+            "message": result.stats.message,
+        },
+        "meta": meta,
+    }
+    for name in result.names("cylinder_force"):
+        F = np.asarray(result[f"cylinder_force:{name}"])
+        L = np.asarray(result[f"cylinder_length:{name}"])
+        p = np.asarray(result[f"cylinder_pressure:{name}"])
+        out["cylinders"][name] = {
+            "length_range_m": [float(L.min()), float(L.max())],
+            "force_min_N": float(F.min()),
+            "force_max_N": float(F.max()),
+            "pressure_max_Pa": float(p.max()),
+        }
+    for name in result.names("joint_force"):
+        F = np.asarray(result[f"joint_force:{name}"])
+        out["joints"][name] = {"force_max_N": float(np.max(np.linalg.norm(F, axis=1)))}
+    if "power:drivers" in result.signals and len(result.time) > 2:
+        t = result.time
+        E = np.asarray(result["energy:kinetic"]) + np.asarray(result["energy:potential"])
+        P = np.asarray(result["power:drivers"]) + np.asarray(result["power:external"])
+        work = float(np.trapezoid(P, t))
+        out["energy"] = {
+            "energy_change_J": float(E[-1] - E[0]),
+            "driver_and_external_work_J": work,
+            "work_minus_energy_change_J": work - float(E[-1] - E[0]),
+            "peak_driver_power_W": float(np.max(np.abs(P))),
+        }
+    return out
+
+
+def write_outputs(result: SimulationResult, mechanism: Mechanism, directory: Path, *, plots: bool = True) -> None:
+    """Write results.csv, signals.csv, summary.json and the plots into ``directory``."""
+    header, columns = results_table(result)
+    atomic_write_csv(directory / "results.csv", header, columns)
+    result.to_csv(directory / "signals.csv")
+    atomic_write_json(directory / "summary.json", summary(result, mechanism))
+    if plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from flexdyn.post.mechanism_plots import plot_cylinder_forces, plot_end_effector_path
+
+        for filename, plot in (("end_effector_path.png", plot_end_effector_path), ("cylinder_forces.png", plot_cylinder_forces)):
+            fig = plot(result)
+            fig.savefig(directory / filename, dpi=120)
+            plt.close(fig)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from flexdyn.cli.main import main
+
+    sys.exit(main(["run", *sys.argv[1:]]))
