@@ -190,8 +190,8 @@ class RectangleSection(Section):
         tau_on_z_faces = tau_short if h <= b else tau_long
         s = 1.5 / A  # Jourawski at the neutral axis of a rectangle
         pts = (
-            StressPoint("top", h / 2, 0.0, c_T=tau_on_y_faces, c_Vz=-s),
-            StressPoint("bottom", -h / 2, 0.0, c_T=tau_on_y_faces, c_Vz=s),
+            StressPoint("top", h / 2, 0.0, c_T=tau_on_y_faces, c_Vz=s),
+            StressPoint("bottom", -h / 2, 0.0, c_T=tau_on_y_faces, c_Vz=-s),
             StressPoint("right", 0.0, b / 2, c_T=tau_on_z_faces, c_Vy=-s),
             StressPoint("left", 0.0, -b / 2, c_T=tau_on_z_faces, c_Vy=s),
             StressPoint("corner++", h / 2, b / 2),
@@ -253,8 +253,8 @@ class HollowRectangleSection(Section):
         s_y = Qz / (Iz * 2 * tw)  # Vy carried by the two webs
         s_z = Qy / (Iy * 2 * tf)
         pts = (
-            StressPoint("top", h / 2, 0.0, c_T=1 / (2 * Am * tf), c_Vz=-s_z),
-            StressPoint("bottom", -h / 2, 0.0, c_T=1 / (2 * Am * tf), c_Vz=s_z),
+            StressPoint("top", h / 2, 0.0, c_T=1 / (2 * Am * tf), c_Vz=s_z),
+            StressPoint("bottom", -h / 2, 0.0, c_T=1 / (2 * Am * tf), c_Vz=-s_z),
             StressPoint("right", 0.0, b / 2, c_T=1 / (2 * Am * tw), c_Vy=-s_y),
             StressPoint("left", 0.0, -b / 2, c_T=1 / (2 * Am * tw), c_Vy=s_y),
             StressPoint("corner++", h / 2, b / 2),
@@ -313,8 +313,8 @@ class ISection(Section):
             StressPoint("flange tip +-", h / 2, -b / 2),
             StressPoint("flange tip -+", -h / 2, b / 2),
             StressPoint("flange tip --", -h / 2, -b / 2),
-            StressPoint("top flange centre", h / 2, 0.0, c_T=tf / J, c_Vz=-s_flange / 2),
-            StressPoint("bottom flange centre", -h / 2, 0.0, c_T=tf / J, c_Vz=s_flange / 2),
+            StressPoint("top flange centre", h / 2, 0.0, c_T=tf / J, c_Vz=s_flange / 2),
+            StressPoint("bottom flange centre", -h / 2, 0.0, c_T=tf / J, c_Vz=-s_flange / 2),
             StressPoint("web centre", 0.0, 0.0, c_T=tw / J, c_Vy=s_web),
         )
         self._set(
@@ -360,8 +360,8 @@ class GenericSection(Section):
             c = max(self.c_y, self.c_z)
             cT = 1 / self.torsion_modulus if self.torsion_modulus else c / self.J
             pts = (
-                StressPoint("+y", self.c_y, 0.0, c_T=cT, c_Vz=-1.5 / self.A),
-                StressPoint("-y", -self.c_y, 0.0, c_T=cT, c_Vz=1.5 / self.A),
+                StressPoint("+y", self.c_y, 0.0, c_T=cT, c_Vz=1.5 / self.A),
+                StressPoint("-y", -self.c_y, 0.0, c_T=cT, c_Vz=-1.5 / self.A),
                 StressPoint("+z", 0.0, self.c_z, c_T=cT, c_Vy=-1.5 / self.A),
                 StressPoint("-z", 0.0, -self.c_z, c_T=cT, c_Vy=1.5 / self.A),
             )
