@@ -332,10 +332,10 @@ class GenericSection(Section):
     gives tau = T / Wt; without it torsional shear is estimated as T*c/J with c = max(c_y, c_z).
     """
 
-    A: float  # type: ignore[misc]
-    Iy: float  # type: ignore[misc]
-    Iz: float  # type: ignore[misc]
-    J: float  # type: ignore[misc]
+    A: float
+    Iy: float
+    Iz: float
+    J: float
     shear_area_y: float | None = None
     shear_area_z: float | None = None
     c_y: float | None = None
