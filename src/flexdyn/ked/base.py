@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.ked.system import KedSystem, SegmentMatrices
+from flexdyn.ked.threads import single_blas_thread
 from flexdyn.results import SolverStats
 
 FloatArray = NDArray[np.float64]
@@ -33,7 +34,10 @@ Hold = Literal["start", "midpoint"]
 LoadRule = Literal["constant", "linear"]
 ProgressCallback = Callable[[int, int], None]
 
-__all__ = ["KedResponse", "KedSolver", "Hold"]
+__all__ = ["KedResponse", "KedSolver", "Hold", "LoadRule"]
+
+#: systems up to this many DOFs run their dense linear algebra on one BLAS thread
+SINGLE_THREAD_LIMIT = 1000
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -158,6 +162,7 @@ class KedSolver:
         v_init = np.asarray(zdot0, dtype=float).reshape(-1)
         if z_init.shape != (n,) or v_init.shape != (n,):
             raise ModelError(f"KED: z0 and zdot0 must have shape ({n},), got {z_init.shape} and {v_init.shape}")
+        self._initial = (z_init, v_init)
         seg_of_sample = np.clip(np.searchsorted(seg_t, out_t, side="right") - 1, 0, n_seg - 1)
         bounds = np.searchsorted(seg_of_sample, np.arange(n_seg + 1), side="left")
 
@@ -165,6 +170,42 @@ class KedSolver:
         V = np.empty_like(Z)
         A = np.empty_like(Z)
         omegas: list[FloatArray] = []
+        with single_blas_thread(n <= SINGLE_THREAD_LIMIT):
+            self._loop(system, seg_t, out_t, bounds, hold, load, progress, Z, V, A, omegas)
+        if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(V))):
+            bad = int(np.argmax(~np.all(np.isfinite(Z), axis=1) | ~np.all(np.isfinite(V), axis=1)))
+            raise SolverError(f"KED solver '{self.name}' produced non-finite values", time=float(out_t[bad]))
+        self.stats.wall_time_s = _time.perf_counter() - start_clock
+        omega_arr = np.vstack(omegas) if self.n_freq else np.zeros((n_seg, 0))
+        return KedResponse(
+            solver=self.name,
+            times=out_t,
+            z=Z,
+            zdot=V,
+            zddot=A,
+            segment_times=seg_t,
+            omega=omega_arr,
+            stats=self.stats,
+            options={**self.options, "hold": hold, "load": load},
+        )
+
+    def _loop(
+        self,
+        system: KedSystem,
+        seg_t: FloatArray,
+        out_t: FloatArray,
+        bounds: NDArray[np.intp],
+        hold: Hold,
+        load: LoadRule,
+        progress: ProgressCallback | None,
+        Z: FloatArray,
+        V: FloatArray,
+        A: FloatArray,
+        omegas: list[FloatArray],
+    ) -> None:
+        n = self.n_dof
+        n_seg = len(seg_t) - 1
+        z_init, v_init = self._initial
         next_mats: SegmentMatrices | None = None
         for k in range(n_seg):
             t_a, t_b = float(seg_t[k]), float(seg_t[k + 1])
@@ -196,19 +237,3 @@ class KedSolver:
             omegas.append(omega)
             if progress is not None:
                 progress(k + 1, n_seg)
-        if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(V))):
-            bad = int(np.argmax(~np.all(np.isfinite(Z), axis=1) | ~np.all(np.isfinite(V), axis=1)))
-            raise SolverError(f"KED solver '{self.name}' produced non-finite values", time=float(out_t[bad]))
-        self.stats.wall_time_s = _time.perf_counter() - start_clock
-        omega_arr = np.vstack(omegas) if self.n_freq else np.zeros((n_seg, 0))
-        return KedResponse(
-            solver=self.name,
-            times=out_t,
-            z=Z,
-            zdot=V,
-            zddot=A,
-            segment_times=seg_t,
-            omega=omega_arr,
-            stats=self.stats,
-            options={**self.options, "hold": hold, "load": load},
-        )

@@ -200,6 +200,8 @@ class ModalDuhamel(KedSolver):
         self._omega: FloatArray = np.zeros(0)
         self._phi: FloatArray = np.zeros((0, 0))
         self._Mphi: FloatArray = np.zeros((0, 0))
+        self._end_key: tuple[float, bool] = (-1.0, False)
+        self._end_coeffs: tuple[FloatArray, ...] = ()
 
     def _start(self, mats: SegmentMatrices, z0: FloatArray, zdot0: FloatArray) -> None:
         n = mats.n_dof
@@ -245,21 +247,40 @@ class ModalDuhamel(KedSolver):
             self._corr = self._truncated_static(mats.P, p, omega, phi)
             if dP is not None:
                 corr_rate = self._truncated_static(dP, r, omega, phi)
-        tau = np.broadcast_to(np.append(taus, dt)[:, None], (len(taus) + 1, len(omega)))
-        shape = tau.shape
-        coeffs = _transition(
-            np.broadcast_to(omega, shape).copy(), np.broadcast_to(zeta, shape).copy(), tau.copy(), ramp=dP is not None
-        )
-        a_zz, a_zv, a_zp, a_vz, a_vv, a_vp = coeffs[:6]
-        eta = a_zz * self._eta + a_zv * self._etadot + a_zp * p
-        etadot = a_vz * self._eta + a_vv * self._etadot + a_vp * p
-        load = p + 0.0 * tau
-        if dP is not None:
-            eta = eta + coeffs[6] * r
-            etadot = etadot + a_zp * r
-            load = load + r * tau
-        etaddot = load - 2.0 * zeta * omega * etadot - omega * omega * eta
-        self._eta, self._etadot = eta[-1].copy(), etadot[-1].copy()
+        ramp = dP is not None
+        eta0, etadot0 = self._eta, self._etadot
+        # end of the segment: the coefficients depend only on the modes and dt, so a run of
+        # equal segments under unchanged matrices reuses them
+        key = (dt, ramp)
+        if changed or self._end_key != key:
+            m = len(omega)
+            self._end_coeffs = _transition(omega.copy(), zeta.copy(), np.full(m, dt), ramp=ramp)
+            self._end_key = key
+        c = self._end_coeffs
+        eta_end = c[0] * eta0 + c[1] * etadot0 + c[2] * p
+        etadot_end = c[3] * eta0 + c[4] * etadot0 + c[5] * p
+        if ramp:
+            eta_end = eta_end + c[6] * r
+            etadot_end = etadot_end + c[2] * r
+        # samples inside the segment
+        if len(taus) == 0:
+            eta = etadot = etaddot = np.zeros((0, len(omega)))
+        elif not np.any(taus):  # only the segment start: the state itself
+            eta, etadot = eta0[None, :], etadot0[None, :]
+            etaddot = (p - 2.0 * zeta * omega * etadot0 - omega * omega * eta0)[None, :]
+        else:
+            shape = (len(taus), len(omega))
+            tau = np.broadcast_to(taus[:, None], shape).copy()
+            cs = _transition(np.broadcast_to(omega, shape).copy(), np.broadcast_to(zeta, shape).copy(), tau, ramp=ramp)
+            eta = cs[0] * eta0 + cs[1] * etadot0 + cs[2] * p
+            etadot = cs[3] * eta0 + cs[4] * etadot0 + cs[5] * p
+            load = p + 0.0 * tau
+            if ramp:
+                eta = eta + cs[6] * r
+                etadot = etadot + cs[2] * r
+                load = load + r * tau
+            etaddot = load - 2.0 * zeta * omega * etadot - omega * omega * eta
+        self._eta, self._etadot = eta_end, etadot_end
         corr_at = self._corr
         if dP is not None:
             # the correction rises with the load; carry its end value into the next segment
@@ -267,9 +288,9 @@ class ModalDuhamel(KedSolver):
         self._corr_rate = corr_rate
         self.stats.steps += 1
         if len(taus):
-            zs = eta[:-1] @ phi.T + corr_at + taus[:, None] * corr_rate
-            vs = etadot[:-1] @ phi.T + corr_rate
-            acc = etaddot[:-1] @ phi.T
+            zs = eta @ phi.T + corr_at + taus[:, None] * corr_rate
+            vs = etadot @ phi.T + corr_rate
+            acc = etaddot @ phi.T
         else:
             zs = vs = acc = np.zeros((0, mats.n_dof))
         return zs, vs, acc, omega
