@@ -1,0 +1,200 @@
+"""Public entry points of the spatial engine.
+
+``simulate(model, t_end=..., dt=...)``   integrate a 3D `FlexibleSystem`, return a
+`SimulationResult` (method ``"nonlinear"``) with the signals
+
+- ``joint_angle:<j>`` (rad) and ``joint_velocity:<j>`` (rad/s) of every revolute joint: the
+  rotation of ``b`` relative to ``a`` (or ground) about the joint axis since the initial pose;
+- ``joint_torque:<j>`` (N m) of every driven revolute: the applied torque, or for a
+  `PrescribedAngle` the torque the drive applies to ``b`` about the axis to follow the signal;
+- ``point:<output>`` (n_t, 3) m of every `PointOutput`;
+- ``section_force:<probe>`` (n_t, 6) ``[N, Vy, Vz, T, My, Mz]`` (N, N m), ``stress_vm:<probe>``
+  and ``stress_normal_max:<probe>`` (Pa, maximum over the section's stress points) of every
+  `StressProbe`;
+- ``stress_vm_max:<beam>`` (Pa): maximum von Mises stress over the beam (element midpoints and
+  nodes) and its section, for beams with a section;
+- ``energy:kinetic``, ``energy:strain``, ``energy:gravity`` (J).
+
+``simulate_trajectory`` gives the raw states; ``natural_frequencies`` the frequencies of the
+structure linearised at a configuration with the joints' constraints (prescribed joints locked).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import NDArray
+
+from flexdyn.fem.stress import section_stresses
+from flexdyn.nonlinear.model import AppliedTorque, FlexibleSystem, PrescribedAngle
+from flexdyn.nonlinear.spatial.integrator3d import Trajectory3D, integrate_system
+from flexdyn.nonlinear.spatial.system3d import Configuration, System3D, interpolate_stations
+from flexdyn.results import SimulationResult
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["simulate", "simulate_trajectory", "result_from_trajectory", "natural_frequencies", "System3D"]
+
+
+def simulate_trajectory(
+    model: FlexibleSystem,
+    *,
+    t_end: float,
+    dt: float,
+    rho_inf: float = 0.9,
+    newton_tol: float = 1e-8,
+    max_iterations: int = 20,
+    max_halvings: int = 8,
+    output_every: int = 1,
+    initial_state: tuple[Configuration, FloatArray] | None = None,
+    system: System3D | None = None,
+) -> tuple[System3D, Trajectory3D]:
+    """Integrate ``model``; return ``(system, trajectory)``. Arguments as in `simulate`."""
+    sys_ = system if system is not None else System3D(model)
+    traj = integrate_system(
+        sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
+        max_halvings=max_halvings, output_every=output_every, initial_state=initial_state,
+    )
+    return sys_, traj
+
+
+def simulate(
+    model: FlexibleSystem,
+    *,
+    t_end: float,
+    dt: float,
+    rho_inf: float = 0.9,
+    newton_tol: float = 1e-8,
+    max_iterations: int = 20,
+    max_halvings: int = 8,
+    output_every: int = 1,
+    initial_state: tuple[Configuration, FloatArray] | None = None,
+    stations: dict[str, tuple[float, ...]] | None = None,
+) -> SimulationResult:
+    """Simulate the 3D ``model`` to ``t_end`` (s) with step ``dt`` (s).
+
+    Parameters
+    ----------
+    rho_inf
+        Spectral radius at infinite frequency (1: no numerical damping). 0.9 damps the stiff
+        axial and shear modes and leaves the low bending modes essentially undamped.
+    newton_tol
+        Relative tolerance on the configuration increments (see `integrate_system`).
+    initial_state
+        ``(q0, v0)``; default: reference pose, at rest.
+    stations
+        Extra stress stations per beam, ``{beam: (s1, s2, ...)}`` in m from the beam's start; gives
+        ``stress_vm:<beam>@<s>`` (Pa) and ``section_force:<beam>@<s>``.
+
+    Raises
+    ------
+    SolverError
+        When Newton fails even after step halving (names time, step, residual, node or joint).
+    """
+    sys_, traj = simulate_trajectory(
+        model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
+        max_halvings=max_halvings, output_every=output_every, initial_state=initial_state,
+    )
+    res = result_from_trajectory(model, sys_, traj, stations=stations)
+    res.meta.update({"dt_s": dt, "rho_inf": rho_inf, "newton_tol": newton_tol})
+    return res
+
+
+def result_from_trajectory(
+    model: FlexibleSystem, system: System3D, traj: Trajectory3D, *, stations: dict[str, tuple[float, ...]] | None = None
+) -> SimulationResult:
+    """Named signals of a `SimulationResult` from raw states."""
+    signals: dict[str, FloatArray] = {}
+    units: dict[str, str] = {}
+    qs = traj.q
+    for j in model.joints:
+        if j.kind != "revolute":
+            continue
+        ang, vel = system.joint_motion(qs, traj.v, j.name)
+        signals[f"joint_angle:{j.name}"], units[f"joint_angle:{j.name}"] = ang, "rad"
+        signals[f"joint_velocity:{j.name}"], units[f"joint_velocity:{j.name}"] = vel, "rad/s"
+        if isinstance(j.drive, AppliedTorque):
+            signals[f"joint_torque:{j.name}"] = np.array([j.drive.signal(float(t))[0] for t in traj.time])
+            units[f"joint_torque:{j.name}"] = "N m"
+        elif isinstance(j.drive, PrescribedAngle):
+            signals[f"joint_torque:{j.name}"] = system.drive_torque(qs, traj.lam, traj.time, j.name)
+            units[f"joint_torque:{j.name}"] = "N m"
+    for o in model.outputs:
+        signals[f"point:{o.name}"], units[f"point:{o.name}"] = system.anchor_positions(qs, o.at), "m"
+    if model.beams:
+        sf_hist = system.section_force_history(qs, traj.v)
+        for p in model.probes:
+            beam = model.beam(p.beam)
+            sl = system.beam_elements[p.beam]
+            le = system.L0[sl]
+            mid = np.cumsum(le) - 0.5 * le
+            sf = np.array([interpolate_stations(mid, sf_hist[i, sl], np.array([p.s]))[0] for i in range(len(qs))])
+            signals[f"section_force:{p.name}"], units[f"section_force:{p.name}"] = sf, "N, N m"
+            if beam.section is not None and beam.section.points:
+                st = section_stresses(beam.section, sf)
+                signals[f"stress_vm:{p.name}"] = st.max_von_mises
+                signals[f"stress_normal_max:{p.name}"] = np.abs(st.sigma).max(axis=-1)
+                units[f"stress_vm:{p.name}"] = units[f"stress_normal_max:{p.name}"] = "Pa"
+        for beam in model.beams:
+            sl = system.beam_elements[beam.name]
+            le = system.L0[sl]
+            mid = np.cumsum(le) - 0.5 * le
+            nodes_s = np.concatenate(([0.0], np.cumsum(le)))
+            extra = tuple(stations.get(beam.name, ())) if stations else ()
+            s_all = np.unique(np.concatenate((mid, nodes_s, np.asarray(extra, dtype=float))))
+            sf = np.array([interpolate_stations(mid, sf_hist[i, sl], s_all) for i in range(len(qs))])
+            for s in extra:
+                k = int(np.argmin(np.abs(s_all - s)))
+                signals[f"section_force:{beam.name}@{s:g}"] = sf[:, k, :]
+                units[f"section_force:{beam.name}@{s:g}"] = "N, N m"
+            if beam.section is None or not beam.section.points:
+                continue
+            vm = section_stresses(beam.section, sf).max_von_mises  # (n_t, n_s)
+            signals[f"stress_vm_max:{beam.name}"], units[f"stress_vm_max:{beam.name}"] = vm.max(axis=1), "Pa"
+            for s in extra:
+                k = int(np.argmin(np.abs(s_all - s)))
+                signals[f"stress_vm:{beam.name}@{s:g}"], units[f"stress_vm:{beam.name}@{s:g}"] = vm[:, k], "Pa"
+    signals["energy:kinetic"] = np.array([system.kinetic_energy(v) for v in traj.v])
+    signals["energy:strain"] = np.array([system.strain_energy(q) for q in qs])
+    signals["energy:gravity"] = np.array([system.gravity_potential(q) for q in qs])
+    for key in ("energy:kinetic", "energy:strain", "energy:gravity"):
+        units[key] = "J"
+    meta: dict[str, Any] = {
+        "model": model.name,
+        "dim": 3,
+        "n_elements": {b.name: b.n_elements for b in model.beams},
+        "n_dof": int(system.n_tan),
+        "n_constraints": int(system.n_con),
+        "integrator": "Lie-group generalized-alpha (index 3, scaled), modified Newton, step halving",
+        "formulation": "geometrically exact (Reissner-Simo) two-node beams, one-point integration",
+    }
+    return SimulationResult(method="nonlinear", time=traj.time, signals=signals, units=units, meta=meta,
+                            stats=traj.stats)
+
+
+def natural_frequencies(
+    model: FlexibleSystem | System3D, *, q: Configuration | None = None, n_modes: int = 6, t: float = 0.0
+) -> FloatArray:
+    """Lowest natural frequencies (Hz) of the structure linearised at ``q`` (default: reference pose).
+
+    The joints' constraints at time ``t`` are kept (a prescribed revolute is locked at its angle;
+    free or torque-driven revolutes leave rigid-body modes, reported as 0 Hz). The stiffness is
+    the elastic tangent at ``q`` (geometric stiffness of the stresses there included), projected
+    on the null space of the constraint Jacobian: ``N^T K N phi = w^2 N^T M N phi``.
+    """
+    sys_ = model if isinstance(model, System3D) else System3D(model)
+    q_ = q if q is not None else sys_.initial_state()[0]
+    K = sys_.stiffness(q_)
+    K = 0.5 * (K + K.T)
+    M = sys_.mass
+    if sys_.n_con:
+        G = sys_.constraint_jacobian(q_, t)
+        N = sla.null_space(G)
+    else:
+        N = np.eye(sys_.n_tan)
+    Kr = N.T @ K @ N
+    Mr = N.T @ M @ N
+    w2 = sla.eigh(Kr, Mr, eigvals_only=True, subset_by_index=[0, min(n_modes, len(Kr)) - 1])
+    return np.asarray(np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi))

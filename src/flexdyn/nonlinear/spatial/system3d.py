@@ -1,0 +1,481 @@
+"""Discretisation of a spatial `FlexibleSystem` (``dim = 3``): nodes, mass, elements, joints.
+
+Nodes: ``n + 1`` per beam (their rotations' columns are the beam's section axes) and one per
+rigid body (at its centre of mass, body axes = global axes in the reference pose). A node has 6
+velocity coordinates ``[xdot (global), W (body frame)]``; the mass matrix is constant in them
+(`flexdyn.nonlinear.spatial.beam3d`, `flexdyn.nonlinear.spatial.bodies3d`). Every joint, also
+to ground, is a set of Lagrange-multiplier rows (`flexdyn.nonlinear.spatial.joints3d`).
+
+Equations of motion (``n_tan = 6 n_nodes`` rows, ``n_con`` constraint rows)::
+
+    M vdot + f_gyro(W) + f_int(q, v) - f_ext(q, t) + G(q)^T lam = 0,   g(q, t) = 0
+
+``f_int`` = elastic + Rayleigh damping, ``f_gyro`` = ``W x (J W)`` at each node, ``f_ext`` =
+gravity ``M g``, point loads and applied joint torques.
+
+Section axes of a beam: local x from start to end; local y from ``Beam.y_axis`` projected normal
+to the beam, by default ``e_z x e_x`` (global y for a beam along x; global y also for a vertical
+beam), so that a beam in the x-y plane bends in that plane about its local z axis (``EIz``), as
+in the 2D engine.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexdyn.errors import ModelError, ProblemCollector
+from flexdyn.fem.frame3d import local_axes
+from flexdyn.nonlinear.model import Anchor, AppliedTorque, FlexibleSystem, PrescribedAngle
+from flexdyn.nonlinear.spatial import beam3d, bodies3d
+from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
+from flexdyn.nonlinear.spatial.rotations import exp_so3, hat
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+__all__ = ["Configuration", "System3D", "beam_frame"]
+
+
+@dataclass(frozen=True, slots=True)
+class Configuration:
+    """Positions ``x`` (n_nodes, 3) m and rotations ``R`` (n_nodes, 3, 3) of every node."""
+
+    x: FloatArray
+    R: FloatArray
+
+
+def beam_frame(start: FloatArray, end: FloatArray, y_axis: tuple[float, ...] | None) -> FloatArray:
+    """Rotation whose columns are the section axes of a straight beam (see the module docstring)."""
+    ex = (end - start) / np.linalg.norm(end - start)
+    if y_axis is None:
+        ref = np.cross([0.0, 0.0, 1.0], ex)
+        if np.linalg.norm(ref) < 1e-9:
+            ref = np.array([0.0, 1.0, 0.0])
+    else:
+        ref = np.asarray(y_axis, dtype=float)
+    _, Rrows = local_axes(start, end, ref)
+    return np.asarray(Rrows[0].T)
+
+
+class System3D:
+    """The discretised spatial system (implements the integrator's problem interface).
+
+    Attributes (sizes in terms of the model)
+    ----------------------------------------
+    n_nodes; n_tan = 6 n_nodes; x0 (n_nodes, 3) m; R0 (n_nodes, 3, 3); conn (n_el, 2) nodes of
+    each element; L0 (n_el,) m; CG (n_el, 3) = [EA, GAy, GAz] N; CK (n_el, 3) = [GJ, EIy, EIz]
+    N m^2; beam_elements[name] slice; beam_nodes[name] node indices; mass (n_tan, n_tan);
+    node_inertia (n_nodes, 3, 3) body-frame rotational inertia, kg m^2; joints (list of
+    `JointConstraint`); n_con Lagrange rows; free = all DOFs; dof_scale (n_tan,) m or rad.
+    """
+
+    def __init__(self, model: FlexibleSystem) -> None:
+        if model.dim != 3:
+            raise ModelError(f"system '{model.name}': the spatial engine needs dim = 3, got {model.dim}")
+        self.model = model
+        pc = ProblemCollector()
+        xs: list[FloatArray] = []
+        Rs: list[FloatArray] = []
+        self.node_labels: list[str] = []
+        conn: list[tuple[int, int]] = []
+        L0: list[float] = []
+        CG: list[tuple[float, float, float]] = []
+        CK: list[tuple[float, float, float]] = []
+        rho: list[tuple[float, float, float, float]] = []
+        self.beam_elements: dict[str, slice] = {}
+        self.beam_nodes: dict[str, IntArray] = {}
+        self.element_labels: list[str] = []
+        self.body_node: dict[str, int] = {}
+        for beam in model.beams:
+            p = beam.props
+            for key in ("GAz", "EIy", "GJ"):
+                if getattr(p, key) <= 0:
+                    pc.add(f"beam '{beam.name}': {key} = {getattr(p, key)!r} must be positive in a 3D model")
+            if p.rhoJ <= 0 and p.rhoIy + p.rhoIz <= 0:
+                pc.add(f"beam '{beam.name}': rotary inertia rhoJ, rhoIy, rhoIz are all zero (kg m); the rotational "
+                       "mass would be singular")
+            a = np.asarray(beam.start, dtype=float)
+            b = np.asarray(beam.end, dtype=float)
+            try:
+                R = beam_frame(a, b, beam.y_axis)
+            except ValueError as exc:
+                pc.add(f"beam '{beam.name}': y_axis {beam.y_axis!r}: {exc}")
+                continue
+            first = len(xs)
+            n = beam.n_elements
+            for i in range(n + 1):
+                xs.append(a + (b - a) * i / n)
+                Rs.append(R)
+                self.node_labels.append(f"beam '{beam.name}' node {i}")
+            e0 = len(conn)
+            le = beam.length / n
+            rj = p.rhoJ if p.rhoJ > 0 else p.rhoIy + p.rhoIz
+            for i in range(n):
+                conn.append((first + i, first + i + 1))
+                L0.append(le)
+                CG.append((p.EA, p.GAy, p.GAz))
+                CK.append((p.GJ, p.EIy, p.EIz))
+                rho.append((p.rhoA, rj, p.rhoIy, p.rhoIz))
+                self.element_labels.append(f"beam '{beam.name}' element {i}")
+            self.beam_elements[beam.name] = slice(e0, len(conn))
+            self.beam_nodes[beam.name] = np.arange(first, first + n + 1, dtype=np.int64)
+        for body in model.bodies:
+            self.body_node[body.name] = len(xs)
+            xs.append(np.asarray(body.position, dtype=float))
+            Rs.append(np.eye(3))
+            self.node_labels.append(f"rigid body '{body.name}'")
+        pc.raise_if_any()
+        self.n_nodes = len(xs)
+        self.n_tan = 6 * self.n_nodes
+        self.x0 = np.asarray(xs, dtype=float).reshape(-1, 3)
+        self.R0 = np.asarray(Rs, dtype=float).reshape(-1, 3, 3)
+        self.conn = np.asarray(conn, dtype=np.int64).reshape(-1, 2)
+        self.L0 = np.asarray(L0, dtype=float)
+        self.CG = np.asarray(CG, dtype=float).reshape(-1, 3)
+        self.CK = np.asarray(CK, dtype=float).reshape(-1, 3)
+        rho_arr = np.asarray(rho, dtype=float).reshape(-1, 4)
+        self.edofs = np.concatenate((6 * self.conn[:, :1] + np.arange(6), 6 * self.conn[:, 1:] + np.arange(6)), axis=1)
+        lengths = [b.length for b in model.beams] + [1.0]
+        self.length_scale = float(max(lengths))
+        self.dof_scale = np.tile(np.array([self.length_scale] * 3 + [1.0] * 3), self.n_nodes)
+        self.free = np.arange(self.n_tan, dtype=np.int64)
+
+        # ---- mass ------------------------------------------------------------------------
+        M, J = bodies3d.beam_mass(self.n_nodes, self.conn, self.L0, rho_arr)
+        for body in model.bodies:
+            bodies3d.add_node_inertia(M, J, self.body_node[body.name], body.mass, body.inertia_tensor())
+        for pm in model.point_masses:
+            node, d = self._anchor(pm.at, pc, f"point mass '{pm.name}'")
+            if node is None:
+                continue
+            if np.any(d != 0.0):
+                pc.add(f"point mass '{pm.name}': an offset {d.tolist()} m on a rigid body is not supported; "
+                       "add the mass to the body instead")
+                continue
+            bodies3d.add_node_inertia(M, J, node, pm.mass, pm.inertia * np.eye(3))
+        self.mass = M
+        self.mass_free = M
+        self.node_inertia = J
+        g = np.asarray(model.gravity, dtype=float)
+        gvec = np.zeros(self.n_tan)
+        for k in range(3):
+            gvec[k::6] = g[k]
+        self.f_gravity = M @ gvec
+        self._gvec = gvec
+
+        # ---- joints ----------------------------------------------------------------------
+        self.joints: list[JointConstraint] = []
+        self.torques: list[tuple[JointConstraint, AppliedTorque]] = []
+        row = 0
+        for j in model.joints:
+            jc = self._make_joint(j, pc)
+            if jc is None:
+                continue
+            jc.row = row
+            row += jc.n_rows
+            self.joints.append(jc)
+            if isinstance(j.drive, AppliedTorque):
+                self.torques.append((jc, j.drive))
+        self.n_con = row
+        self._joint_by_name = {jc.name: jc for jc in self.joints}
+        self.joint_set = JointSet(self.joints, self.n_nodes)
+        self._loads: list[tuple[int, FloatArray, FloatArray, FloatArray, object]] = []
+        for ld in model.loads:
+            node, d = self._anchor(ld.at, pc, f"load '{ld.name}'")
+            if node is None:
+                continue
+            mom = np.zeros(3) if isinstance(ld.moment, (int, float)) else np.asarray(ld.moment, dtype=float)
+            if isinstance(ld.moment, (int, float)) and ld.moment != 0.0:
+                pc.add(f"load '{ld.name}': a 3D moment must be a vector (N m), got {ld.moment!r}")
+            self._loads.append((node, d, np.asarray(ld.force, dtype=float), mom, ld.scale))
+        pc.raise_if_any()
+        self._edofs_flat = self.edofs.ravel()
+        self._flat_k = (self.edofs[:, :, None] * self.n_tan + self.edofs[:, None, :]).ravel()
+
+    # ---- description helpers ------------------------------------------------------------
+    def _anchor(self, a: Anchor, pc: ProblemCollector, owner: str) -> tuple[int | None, FloatArray]:
+        if a.body in self.beam_nodes:
+            nodes = self.beam_nodes[a.body]
+            return int(nodes[0] if a.end == "start" else nodes[-1]), np.zeros(3)
+        if a.body in self.body_node:
+            d = np.asarray(a.offset, dtype=float) if a.offset else np.zeros(3)
+            return self.body_node[a.body], d
+        pc.add(f"{owner}: unknown body '{a.body}'")
+        return None, np.zeros(3)
+
+    def _make_joint(self, j: object, pc: ProblemCollector) -> JointConstraint | None:
+        from flexdyn.nonlinear.model import Joint
+
+        assert isinstance(j, Joint)
+        nb, db = self._anchor(j.b, pc, f"joint '{j.name}' (b)")
+        if nb is None:
+            return None
+        p = self.x0[nb] + self.R0[nb] @ db
+        if j.a is None:
+            na: int | None = None
+            Ra0 = np.eye(3)
+            da = p.copy()
+        else:
+            na, da_anchor = self._anchor(j.a, pc, f"joint '{j.name}' (a)")
+            if na is None:
+                return None
+            Ra0 = self.R0[na]
+            pa = self.x0[na] + Ra0 @ da_anchor
+            if np.linalg.norm(pa - p) > 1e-9 * self.length_scale:
+                # the anchors do not coincide: a rigid offset on a carries the joint point
+                pass
+            da = Ra0.T @ (p - self.x0[na])
+        Rb0 = self.R0[nb]
+        n = np.asarray(j.axis, dtype=float)
+        n = n / np.linalg.norm(n)
+        u, w = normal_pair(n)
+        signal = j.drive.signal if isinstance(j.drive, PrescribedAngle) else None
+        return JointConstraint(
+            name=j.name, kind=j.kind, node_a=na, node_b=nb, d_a=da, d_b=db, C=Ra0.T @ Rb0,
+            n_a=Ra0.T @ n, n_b=Rb0.T @ n, u_a=Ra0.T @ u, u_b=Rb0.T @ u, w_a=Ra0.T @ w,
+            signal=signal if j.kind == "revolute" else None,
+        )
+
+    def describe_dof(self, i: int) -> str:
+        node, comp = divmod(int(i), 6)
+        names = ("x", "y", "z", "rotation about body x", "rotation about body y", "rotation about body z")
+        label = self.node_labels[node]
+        elems = [self.element_labels[e] for e in np.flatnonzero((self.conn == node).any(axis=1))]
+        extra = f" (in {', '.join(elems)})" if elems else ""
+        return f"{label} {names[comp]}{extra}"
+
+    def describe_constraint(self, k: int) -> str:
+        for jc in self.joints:
+            if jc.row <= k < jc.row + jc.n_rows:
+                return f"joint '{jc.name}' ({jc.row_names()[k - jc.row]})"
+        return f"constraint row {k}"
+
+    # ---- configuration ------------------------------------------------------------------
+    def initial_state(self) -> tuple[Configuration, FloatArray]:
+        return Configuration(self.x0.copy(), self.R0.copy()), np.zeros(self.n_tan)
+
+    def integrate(self, q: Configuration, dq: FloatArray) -> Configuration:
+        """``q o exp(dq)``: positions add, rotations compose ``R exp(dtheta)``."""
+        d = dq.reshape(-1, 6)
+        return Configuration(q.x + d[:, :3], q.R @ exp_so3(d[:, 3:]))
+
+    def rigid_motion_velocity(self, q: Configuration, omega: FloatArray, centre: FloatArray) -> FloatArray:
+        """Velocities of a rigid rotation at ``omega`` (rad/s, global) about ``centre`` (m)."""
+        w = np.asarray(omega, dtype=float)
+        v = np.zeros((self.n_nodes, 6))
+        v[:, :3] = np.cross(w, q.x - np.asarray(centre, dtype=float))
+        v[:, 3:] = np.einsum("nji,j->ni", q.R, w)
+        return v.ravel()
+
+    def impose(self, q: Configuration, v: FloatArray, vdot: FloatArray, t: float) -> None:
+        """Nothing is eliminated: every joint is a constraint row."""
+
+    # ---- forces ---------------------------------------------------------------------------
+    def _element_states(self, q: Configuration) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        c = self.conn
+        return q.x[c[:, 0]], q.x[c[:, 1]], q.R[c[:, 0]], q.R[c[:, 1]]
+
+    def strain_rates(self, q: Configuration, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Time derivatives of ``(Gamma, kappa)`` (n_el, 3) along the velocity ``v`` (central difference)."""
+        h = 1e-7
+        qp = self.integrate(q, h * v)
+        qm = self.integrate(q, -h * v)
+        Gp, Kp = beam3d.element_strains(*self._element_states(qp), self.L0)
+        Gm, Km = beam3d.element_strains(*self._element_states(qm), self.L0)
+        return (Gp - Gm) / (2 * h), (Kp - Km) / (2 * h)
+
+    def _resultants(
+        self, kin: beam3d.ElementKinematics, q: Configuration, v: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray]:
+        n = self.CG * kin.Gamma
+        m = self.CK * kin.kappa
+        beta = self.model.rayleigh_beta
+        if beta > 0 and v is not None:
+            Gd, Kd = self.strain_rates(q, v)
+            n = n + beta * self.CG * Gd
+            m = m + beta * self.CK * Kd
+        return n, m
+
+    def element_section_forces_at(self, q: Configuration, v: FloatArray | None = None) -> FloatArray:
+        """``[N, Vy, Vz, T, My, Mz]`` (n_el, 6) at the element midpoints (elastic + damping), N and N m."""
+        kin = beam3d.element_kinematics(*self._element_states(q), self.L0)
+        n, m = self._resultants(kin, q, v)
+        return np.concatenate((n, m), axis=1)
+
+    def internal_force(self, q: Configuration, v: FloatArray | None) -> FloatArray:
+        """Elastic and damping nodal forces of the beams, (n_tan,)."""
+        if len(self.L0) == 0:
+            return np.zeros(self.n_tan)
+        kin = beam3d.element_kinematics(*self._element_states(q), self.L0)
+        n, m = self._resultants(kin, q, v)
+        fe = beam3d.forces_from_resultants(kin, n, m)
+        return np.asarray(np.bincount(self._edofs_flat, weights=fe.ravel(), minlength=self.n_tan), dtype=float)
+
+    def stiffness(self, q: Configuration) -> FloatArray:
+        """Elastic tangent stiffness (n_tan, n_tan), Lie-group right trivialisation."""
+        K = np.zeros(self.n_tan * self.n_tan)
+        if len(self.L0):
+            ke = beam3d.element_tangent(*self._element_states(q), self.L0, self.CG, self.CK, self.length_scale)
+            K += np.bincount(self._flat_k, weights=ke.ravel(), minlength=self.n_tan * self.n_tan)
+        return K.reshape(self.n_tan, self.n_tan)
+
+    def external_force(self, q: Configuration, t: float) -> FloatArray:
+        """Gravity, point loads and applied joint torques, (n_tan,)."""
+        f = self.f_gravity.copy()
+        for node, d, force, moment, scale in self._loads:
+            s = 1.0 if scale is None else scale(t)[0]  # type: ignore[operator]
+            R = q.R[node]
+            Fb = R.T @ force
+            f[6 * node : 6 * node + 3] += s * force
+            f[6 * node + 3 : 6 * node + 6] += s * (R.T @ moment + np.cross(d, Fb))
+        for jc, drive in self.torques:
+            tau = drive.signal(t)[0]
+            f[6 * jc.node_b + 3 : 6 * jc.node_b + 6] += tau * jc.n_b
+            if jc.node_a is not None:
+                f[6 * jc.node_a + 3 : 6 * jc.node_a + 6] -= tau * jc.n_a
+        return f
+
+    def gyroscopic(self, v: FloatArray, *, tangent: bool) -> tuple[FloatArray, FloatArray | None]:
+        W = v.reshape(-1, 6)[:, 3:]
+        JW = np.einsum("nij,nj->ni", self.node_inertia, W)
+        f = np.zeros((self.n_nodes, 6))
+        f[:, 3:] = np.cross(W, JW)
+        if not tangent:
+            return f.ravel(), None
+        blocks = hat(W) @ self.node_inertia - hat(JW)
+        C = np.zeros((self.n_tan, self.n_tan))
+        idx = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3, 6)[None, :]
+        C[idx[:, :, None], idx[:, None, :]] = blocks
+        return f.ravel(), C
+
+    # ---- constraints ------------------------------------------------------------------------
+    def constraints(self, q: Configuration, t: float) -> tuple[FloatArray, FloatArray]:
+        """Values ``g`` (n_con,) and Jacobian ``G`` (n_con, n_tan)."""
+        return self.joint_set.evaluate(q.x, q.R, t)
+
+    def constraints_by_joint(self, q: Configuration, t: float) -> tuple[FloatArray, FloatArray]:
+        """Same as `constraints`, one joint at a time (a cross-check of the vectorised path)."""
+        g = np.zeros(self.n_con)
+        G = np.zeros((self.n_con, self.n_tan))
+        for jc in self.joints:
+            vals, Ja, Jb = jc.evaluate(q.x, q.R, t)
+            r = slice(jc.row, jc.row + jc.n_rows)
+            g[r] = vals
+            G[r, 6 * jc.node_b : 6 * jc.node_b + 6] += Jb
+            if jc.node_a is not None:
+                G[r, 6 * jc.node_a : 6 * jc.node_a + 6] += Ja
+        return g, G
+
+    def constraint_jacobian(self, q: Configuration, t: float = 0.0) -> FloatArray:
+        return self.constraints(q, t)[1]
+
+    def constraint_acceleration_rhs(self, q: Configuration, v: FloatArray, t: float) -> FloatArray:
+        """``-(d^2 g/dt^2 at vdot = 0)``: the right side of ``G vdot = ...`` (second central difference)."""
+        h = 1e-4
+        gp = self.constraints(self.integrate(q, h * v), t + h)[0]
+        g0 = self.constraints(q, t)[0]
+        gm = self.constraints(self.integrate(q, -h * v), t - h)[0]
+        return -(gp - 2 * g0 + gm) / (h * h)
+
+    def evaluate(
+        self, q: Configuration, v: FloatArray, vdot: FloatArray, lam: FloatArray, t: float, *, tangent: bool
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None, FloatArray | None]:
+        """Residual ``r`` (n_tan,), constraints ``g``, Jacobian ``G``, and with ``tangent`` the
+        stiffness ``K = dr/dq`` and damping ``C = dr/dv`` (n_tan, n_tan)."""
+        fg, Cg = self.gyroscopic(v, tangent=tangent)
+        r = self.mass @ vdot + fg + self.internal_force(q, v) - self.external_force(q, t)
+        alpha = self.model.rayleigh_alpha
+        if alpha > 0:
+            r += alpha * (self.mass @ v)
+        g, G = self.constraints(q, t)
+        if self.n_con:
+            r += G.T @ lam
+        if not tangent:
+            return r, g, G, None, None
+        K = self.stiffness(q)
+        assert Cg is not None
+        C = Cg + alpha * self.mass + self.model.rayleigh_beta * K
+        return r, g, G, K, C
+
+    # ---- energies ----------------------------------------------------------------------------
+    def kinetic_energy(self, v: FloatArray) -> float:
+        return float(0.5 * v @ self.mass @ v)
+
+    def strain_energy(self, q: Configuration) -> float:
+        if len(self.L0) == 0:
+            return 0.0
+        return float(np.sum(beam3d.strain_energy(*self._element_states(q), self.L0, self.CG, self.CK)))
+
+    def gravity_potential(self, q: Configuration) -> float:
+        """``-g . (sum of m x)`` with the consistent translational mass, J."""
+        xflat = np.zeros(self.n_tan)
+        xflat.reshape(-1, 6)[:, :3] = q.x
+        return float(-(self._gvec @ self.mass @ xflat))
+
+    # ---- outputs -----------------------------------------------------------------------------
+    def anchor_positions(self, qs: list[Configuration], a: Anchor) -> FloatArray:
+        """Positions (n_t, 3) m of an anchor over a list of configurations."""
+        pc = ProblemCollector()
+        node, d = self._anchor(a, pc, "output")
+        pc.raise_if_any()
+        assert node is not None
+        return np.array([q.x[node] + q.R[node] @ d for q in qs])
+
+    def joint(self, name: str) -> JointConstraint:
+        try:
+            return self._joint_by_name[name]
+        except KeyError:
+            raise KeyError(f"system '{self.model.name}' has no joint '{name}'") from None
+
+    def joint_motion(self, qs: list[Configuration], vs: FloatArray, name: str) -> tuple[FloatArray, FloatArray]:
+        """Relative angle (rad, unwrapped) and angular velocity (rad/s) of a revolute joint."""
+        jc = self.joint(name)
+        ang = np.unwrap(np.array([jc.angle(q.x, q.R) for q in qs]))
+        vel = np.empty(len(qs))
+        for i, q in enumerate(qs):
+            n = jc.axis_global(q.R)
+            wb = q.R[jc.node_b] @ vs[i, 6 * jc.node_b + 3 : 6 * jc.node_b + 6]
+            wa = np.zeros(3) if jc.node_a is None else q.R[jc.node_a] @ vs[i, 6 * jc.node_a + 3 : 6 * jc.node_a + 6]
+            vel[i] = n @ (wb - wa)
+        return ang, vel
+
+    def drive_torque(self, qs: list[Configuration], lams: FloatArray, times: FloatArray, name: str) -> FloatArray:
+        """Torque (N m) the drive of a prescribed revolute applies to ``b`` about the joint axis."""
+        jc = self.joint(name)
+        if jc.signal is None:
+            raise KeyError(f"joint '{name}' has no prescribed angle")
+        out = np.empty(len(qs))
+        k = jc.n_rows - 1
+        for i, q in enumerate(qs):
+            _, _, Jb = jc.evaluate(q.x, q.R, float(times[i]))
+            out[i] = -lams[i, jc.row + k] * float(Jb[k, 3:6] @ jc.n_b)
+        return out
+
+    def station_section_forces(self, q: Configuration, v: FloatArray | None, beam: str, s: FloatArray) -> FloatArray:
+        """Section forces (len(s), 6) at arc lengths ``s`` (m) of ``beam``: linear between element
+        midpoints, extrapolated linearly over the end half-elements."""
+        sl = self.beam_elements[beam]
+        sf = self.element_section_forces_at(q, v)[sl]
+        le = self.L0[sl]
+        mid = np.cumsum(le) - 0.5 * le
+        return interpolate_stations(mid, sf, np.asarray(s, dtype=float))
+
+    def section_force_history(self, qs: list[Configuration], vs: FloatArray) -> FloatArray:
+        """Midpoint section forces (n_t, n_el, 6) over a trajectory."""
+        return np.array([self.element_section_forces_at(q, vs[i]) for i, q in enumerate(qs)])
+
+
+def interpolate_stations(mid: FloatArray, values: FloatArray, s: FloatArray) -> FloatArray:
+    """Piecewise-linear interpolation of midpoint values (n_el, k) to stations ``s``; beyond the
+    first and last midpoints the end segments are extended (one element: constant)."""
+    n = len(mid)
+    if n == 1:
+        return np.repeat(values[:1], len(s), axis=0)
+    i = np.clip(np.searchsorted(mid, s) - 1, 0, n - 2)
+    w = (s - mid[i]) / (mid[i + 1] - mid[i])
+    return np.asarray(values[i] * (1 - w)[:, None] + values[i + 1] * w[:, None])
+
+
