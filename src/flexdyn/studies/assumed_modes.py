@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -164,8 +165,16 @@ def clamped_free_modes(link: FlexibleLink, n_modes: int) -> ModeSet:
     return ModeSet(link=link, beta=modes.beta, A=A * scale, B=B * scale)
 
 
-def _quadrature(L: float, n: int = 400) -> tuple[FloatArray, FloatArray]:
+@lru_cache(maxsize=4)
+def _gauss_legendre(n: int) -> tuple[FloatArray, FloatArray]:
     xg, wg = np.polynomial.legendre.leggauss(n)
+    return xg, wg
+
+
+def _quadrature(L: float, n: int = 200) -> tuple[FloatArray, FloatArray]:
+    """Gauss-Legendre points and weights on [0, L]; 200 points integrate the products of the
+    first ~10 mode shapes (and their derivatives) to round-off."""
+    xg, wg = _gauss_legendre(n)
     return 0.5 * L * (xg + 1.0), 0.5 * L * wg
 
 
@@ -181,7 +190,7 @@ class ModalMatrices:
 
 
 def modal_matrices(modes: ModeSet) -> ModalMatrices:
-    """Integrals of the assumed-modes model (Gauss-Legendre, 400 points)."""
+    """Integrals of the assumed-modes model (Gauss-Legendre, 200 points)."""
     link = modes.link
     L = link.length
     x, w = _quadrature(L)
@@ -279,10 +288,13 @@ def simulate_prescribed(
     stiffening: bool = True,
     rtol: float = 1e-8,
     atol: float = 1e-10,
+    divergence_limit: float | None = None,
 ) -> AssumedModesSolution:
     """Hub angle prescribed: ``hub(t) -> (theta, thetadot, thetaddot)`` (rad, rad/s, rad/s^2).
 
-    ``stiffening=False`` is the linear floating-frame model without geometric stiffening.
+    ``stiffening=False`` is the linear floating-frame model without geometric stiffening. With
+    ``divergence_limit`` (modal amplitude, m kg^0.5) the integration stops once any |q_i|
+    exceeds it; the solution then ends early.
     """
     modes = clamped_free_modes(link, n_modes)
     mm = modal_matrices(modes)
@@ -298,10 +310,21 @@ def simulate_prescribed(
         qdd = -(mm.stiffness - w * w * S) @ q - mm.b * a
         return np.concatenate((qd, qdd))
 
+    events = None
+    if divergence_limit is not None:
+        limit = float(divergence_limit)
+
+        def diverged(t: float, y: FloatArray) -> float:
+            return limit - float(np.abs(y[:n]).max())
+
+        diverged.terminal = True  # type: ignore[attr-defined]
+        events = [diverged]
     sol = solve_ivp(rhs, (0.0, t_end), np.zeros(2 * n), method="DOP853", t_eval=np.asarray(t_eval), rtol=rtol,
-                    atol=atol)
+                    atol=atol, events=events)
     if not sol.success:
         raise SolverError(f"assumed modes (prescribed hub): {sol.message}", time=float(sol.t[-1]) if len(sol.t) else 0.0)
+    if len(sol.t) == 0:
+        raise SolverError("assumed modes (prescribed hub): diverged before the first output time", time=0.0)
     hubs = np.array([hub(t) for t in sol.t])
     return AssumedModesSolution(
         modes=modes, time=sol.t, theta=hubs[:, 0], omega=hubs[:, 1], alpha=hubs[:, 2], q=sol.y[:n].T, qdot=sol.y[n:].T,

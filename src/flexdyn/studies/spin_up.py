@@ -43,7 +43,7 @@ class Resolution:
 
 
 FULL = Resolution()
-QUICK = Resolution(n_elements=6, dt=0.04, n_modes=3)
+QUICK = Resolution(n_elements=6, dt=0.02, n_modes=3)
 
 
 def hub_signal() -> Any:
@@ -87,12 +87,12 @@ def analytical_link() -> FlexibleLink:
 def run_assumed_modes(t_eval: np.ndarray, *, n_modes: int, stiffening: bool, t_end: float = END_TIME) -> np.ndarray:
     """Tip transverse deflection (m) of the assumed-modes model on ``t_eval``.
 
-    Without stiffening the linear model grows without bound; the integration is stopped when the
-    deflection passes 1e3 m and the rest is NaN.
+    Without stiffening the linear model grows without bound; the integration is stopped when a
+    modal amplitude passes 1e3 (tip deflection ~ 1e3 m) and the rest is NaN.
     """
     hub = hub_signal()
     sol = simulate_prescribed(analytical_link(), hub, t_end=t_end, t_eval=t_eval, n_modes=n_modes,
-                              stiffening=stiffening, rtol=1e-8, atol=1e-10)
+                              stiffening=stiffening, rtol=1e-8, atol=1e-10, divergence_limit=1e3)
     w = sol.deflection(LENGTH)
     out = np.full(len(t_eval), np.nan)
     out[: len(w)] = w
