@@ -4,6 +4,7 @@
 numbers, summed into a CSR matrix. `ConstraintMap` eliminates supports (fixed DOFs) and linear
 homogeneous multi-point constraints ``C u = 0`` by a transformation ``u = T y`` whose columns span
 the null space of the constraints; the reduced system is ``T^T K T y = T^T f``.
+`assemble_structure` builds the whole system (K, M, loads, supports) of a frame `Structure`.
 """
 
 from __future__ import annotations
@@ -17,11 +18,19 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from flexdyn.errors import ModelError
+from flexdyn.model.structure import DOF_NAMES, Structure
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-__all__ = ["assemble", "assemble_vector", "ConstraintMap", "constraint_map"]
+__all__ = [
+    "assemble",
+    "assemble_vector",
+    "ConstraintMap",
+    "constraint_map",
+    "StructureSystem",
+    "assemble_structure",
+]
 
 
 def assemble(n_dof: int, element_dofs: ArrayLike, blocks: ArrayLike) -> sp.csr_matrix:
@@ -224,3 +233,199 @@ def constraint_map(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dof, master_free.size)
     )
     return ConstraintMap(n_dof=n_dof, T=T, free=None, n_redundant=m_rows - rank)
+
+
+# --- frame structures -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class StructureSystem:
+    """The FE system of a `flexdyn.model.structure.Structure` (a workspace built from the model).
+
+    Attributes
+    ----------
+    structure
+        The model it was built from.
+    K, M
+        Sparse stiffness and mass on all DOFs (n_dof, n_dof), node DOFs in `DOF_NAMES` order.
+    loads
+        Static load vector (n_dof,): point loads plus self-weight of members and masses, N, N m.
+    element_dofs
+        Global DOFs of each element, (n_el, 2 * dofs_per_node).
+    constraints
+        Supports eliminated (``u = T y``).
+    """
+
+    structure: Structure
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+    loads: FloatArray
+    element_dofs: IntArray
+    constraints: ConstraintMap
+
+    @property
+    def dofs_per_node(self) -> int:
+        return self.structure.dofs_per_node
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.K.shape[0])
+
+    def node_displacements(self, u: ArrayLike) -> FloatArray:
+        """Full DOF vector (n_dof,) -> per-node array (n_nodes, dofs_per_node)."""
+        return np.asarray(u, dtype=float).reshape(-1, self.dofs_per_node)
+
+    def element_section_forces(self, u: ArrayLike) -> FloatArray:
+        """Internal section forces at both element ends (see `frame2d.end_forces`, `frame3d.end_forces`).
+
+        Returns (n_el, 6) ``[N1 V1 M1 N2 V2 M2]`` in 2D or (n_el, 12) ``[N Vy Vz T My Mz]`` x 2 in 3D.
+        """
+        from flexdyn.fem import frame2d, frame3d
+
+        s = self.structure
+        mesh = s.mesh
+        ue = np.asarray(u, dtype=float)[self.element_dofs]
+        p = _element_properties(s)
+        x1 = mesh.coords[mesh.elements[:, 0]]
+        x2 = mesh.coords[mesh.elements[:, 1]]
+        if s.dim == 2:
+            return frame2d.end_forces(x1, x2, p["E"], p["A"], p["Iz"], ue)
+        out = np.empty((mesh.n_elements, 12))
+        for group in _orientation_groups(s):
+            out[group.index] = frame3d.end_forces(
+                x1[group.index], x2[group.index], p["E"][group.index], p["G"][group.index], p["A"][group.index],
+                p["Iy"][group.index], p["Iz"][group.index], p["J"][group.index], ue[group.index], ref=group.ref,
+                Asy=p["Asy"][group.index] if group.shear else None, Asz=p["Asz"][group.index] if group.shear else None,
+            )
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class _Group:
+    index: IntArray
+    ref: FloatArray | None
+    shear: bool
+
+
+def _orientation_groups(s: Structure) -> list[_Group]:
+    """Elements grouped by (orientation vector, shear flag), so each group is one kernel call."""
+    keys: dict[tuple[tuple[float, float, float] | None, bool], list[int]] = {}
+    for k, m in enumerate(s.members):
+        keys.setdefault((m.orientation, m.shear_deformation), []).append(k)
+    owner = s.mesh.element_member
+    groups = []
+    for (ref, shear), member_ids in keys.items():
+        idx = np.flatnonzero(np.isin(owner, member_ids)).astype(np.int64)
+        groups.append(_Group(idx, None if ref is None else np.asarray(ref, dtype=float), shear))
+    return groups
+
+
+def _element_properties(s: Structure) -> dict[str, FloatArray]:
+    owner = s.mesh.element_member
+    table = {
+        "E": [m.material.E for m in s.members],
+        "G": [m.material.G for m in s.members],
+        "rho": [m.material.rho for m in s.members],
+        "A": [m.section.A for m in s.members],
+        "Iy": [m.section.Iy for m in s.members],
+        "Iz": [m.section.Iz for m in s.members],
+        "J": [m.section.J for m in s.members],
+        "Asy": [m.section.Asy for m in s.members],
+        "Asz": [m.section.Asz for m in s.members],
+    }
+    return {key: np.asarray(values, dtype=float)[owner] for key, values in table.items()}
+
+
+def assemble_structure(structure: Structure, *, lumped: bool = False, rotary_inertia: bool = False) -> StructureSystem:
+    """Build stiffness, mass, loads and supports of a frame structure.
+
+    Parameters
+    ----------
+    structure
+        The model.
+    lumped
+        Planar models: lumped element mass (see `frame2d.local_mass`). Spatial models always use
+        the consistent mass.
+    rotary_inertia
+        Spatial models: include the rotary inertia of bending in the element mass.
+
+    Notes
+    -----
+    Self-weight is lumped to the element ends: each end of an element carries ``rho A L g / 2``;
+    node masses carry ``m g`` at the node (plus the moment ``r x m g`` of an offset centre of
+    mass).
+    """
+    from flexdyn.fem import frame2d, frame3d
+    from flexdyn.fem.masses import node_mass_2d, node_mass_3d
+
+    s = structure
+    mesh = s.mesh
+    d = s.dim
+    dpn = s.dofs_per_node
+    n_dof = mesh.n_nodes * dpn
+    element_dofs = (dpn * mesh.elements[:, :, None] + np.arange(dpn)[None, None, :]).reshape(mesh.n_elements, 2 * dpn)
+    p = _element_properties(s)
+    x1 = mesh.coords[mesh.elements[:, 0]]
+    x2 = mesh.coords[mesh.elements[:, 1]]
+    if d == 2:
+        Ke, Me = frame2d.element_matrices(x1, x2, p["E"], p["A"], p["Iz"], p["rho"], lumped=lumped)
+    else:
+        Ke = np.empty((mesh.n_elements, 12, 12))
+        Me = np.empty((mesh.n_elements, 12, 12))
+        for group in _orientation_groups(s):
+            i = group.index
+            Ke[i], Me[i] = frame3d.element_matrices(
+                x1[i], x2[i], p["E"][i], p["G"][i], p["A"][i], p["Iy"][i], p["Iz"][i], p["J"][i], p["rho"][i],
+                ref=group.ref, Asy=p["Asy"][i] if group.shear else None, Asz=p["Asz"][i] if group.shear else None,
+                rotary_inertia=rotary_inertia,
+            )
+    K = assemble(n_dof, element_dofs, Ke)
+    M = assemble(n_dof, element_dofs, Me)
+
+    g = np.asarray(s.gravity, dtype=float)
+    loads = np.zeros(n_dof)
+    lengths = np.linalg.norm(x2 - x1, axis=1)
+    half_weight = 0.5 * (p["rho"] * p["A"] * lengths)[:, None] * g[None, :]
+    for end in (0, 1):
+        np.add.at(loads, (dpn * mesh.elements[:, end])[:, None] + np.arange(d)[None, :], half_weight)
+
+    if s.masses:
+        blocks = []
+        node_dofs = []
+        for nm in s.masses:
+            node = mesh.point_node[nm.point]
+            offset = np.asarray(nm.offset if nm.offset else (0.0,) * d, dtype=float)
+            try:
+                if d == 2:
+                    block = node_mass_2d(nm.mass, nm.inertia[0] if nm.inertia else 0.0, offset)
+                else:
+                    inertia = np.asarray(nm.inertia, dtype=float) if nm.inertia else np.zeros(3)
+                    block = node_mass_3d(nm.mass, inertia.reshape(3, 3) if inertia.size == 9 else inertia, offset)
+            except ValueError as exc:
+                raise ModelError(f"mass '{nm.name}': {exc}") from None
+            blocks.append(block)
+            node_dofs.append(dpn * node + np.arange(dpn))
+            weight = nm.mass * g
+            loads[dpn * node + np.arange(d)] += weight
+            if d == 2:
+                loads[dpn * node + 2] += offset[0] * weight[1] - offset[1] * weight[0]
+            else:
+                loads[dpn * node + 3 + np.arange(3)] += np.cross(offset, weight)
+        M = (M + assemble(n_dof, np.array(node_dofs), np.array(blocks))).tocsr()
+
+    names = DOF_NAMES[d]
+    fixed: list[int] = []
+    for sup in s.supports:
+        node = mesh.point_node[sup.point]
+        fixed.extend(dpn * node + names.index(x) for x in sup.dofs)
+    for ld in s.loads:
+        node = mesh.point_node[ld.point]
+        loads[dpn * node + np.arange(d)] += ld.force
+        if d == 2:
+            loads[dpn * node + 2] += ld.moment[0]
+        else:
+            loads[dpn * node + 3 + np.arange(3)] += ld.moment
+    return StructureSystem(
+        structure=s, K=K, M=M, loads=loads, element_dofs=element_dofs.astype(np.int64),
+        constraints=constraint_map(n_dof, fixed),
+    )

@@ -1,0 +1,167 @@
+"""Structure model files: loading with units, every problem reported, FE system built right."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexdyn.errors import ModelError
+from flexdyn.fem.assembly import assemble_structure
+from flexdyn.fem.modal import modal_analysis
+from flexdyn.fem.static import solve_static
+from flexdyn.model.fields import load_toml
+from flexdyn.model.structure_loader import is_mechanism, load_structure, parse_structure
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+CANTILEVER = """
+[model]
+name = "c"
+dimension = {dim}
+gravity = {gravity}
+
+[materials.steel]
+E = "200 GPa"
+nu = 0.3
+rho = "7850 kg/m^3"
+
+[sections.tube]
+type = "hollow_circle"
+outer_radius = "16.7 mm"
+inner_radius = "13.3 mm"
+
+[points]
+root = {root}
+tip = {tip}
+
+[members.arm]
+from = "root"
+to = "tip"
+section = "tube"
+material = "steel"
+elements = 10
+
+[supports.root]
+point = "root"
+fix = "clamped"
+"""
+
+
+def _text(dim: int) -> str:
+    if dim == 2:
+        return CANTILEVER.format(dim=2, gravity="[0, 0]", root="[0, 0]", tip='["661 mm", 0]')
+    return CANTILEVER.format(dim=3, gravity="[0, 0, 0]", root="[0, 0, 0]", tip='["661 mm", 0, 0]')
+
+
+def test_examples_load_and_solve() -> None:
+    for name in ("cantilever.toml", "portal_frame.toml"):
+        s = load_structure(EXAMPLES / name)
+        system = assemble_structure(s)
+        res = modal_analysis(system.K, system.M, 4, constraints=system.constraints)
+        assert res.n_rigid == 0 and np.all(res.frequencies_hz > 0)
+        assert solve_static(system.K, system.loads, system.constraints).residual < 1e-10
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cantilever_file_gives_closed_form_tip_deflection(tmp_path: Path, dim: int) -> None:
+    text = _text(dim) + '\n[loads.tip]\npoint = "tip"\nforce = ' + ('[0, "-50 N"]' if dim == 2 else '[0, 0, "-50 N"]') + "\n"
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    s = load_structure(path)
+    system = assemble_structure(s)
+    u = solve_static(system.K, system.loads, system.constraints).u
+    I = math.pi * (0.0167**4 - 0.0133**4) / 4
+    tip = s.mesh.point_node["tip"] * s.dofs_per_node + (1 if dim == 2 else 2)
+    assert u[tip] == pytest.approx(-50 * 0.661**3 / (3 * 200e9 * I), rel=1e-10)
+
+
+def test_self_weight_of_members_and_masses_gives_total_weight_reaction() -> None:
+    s = load_structure(EXAMPLES / "portal_frame.toml")
+    system = assemble_structure(s)
+    total_mass = sum(m.section.A * m.material.rho * np.linalg.norm(np.subtract(s.points[m.end], s.points[m.start]))
+                     for m in s.members) + 300.0
+    res = solve_static(system.K, system.loads, system.constraints)
+    fz = sum(res.reactions[6 * s.mesh.point_node[p] + 2] for p in ("foot_a", "foot_b"))
+    assert fz == pytest.approx(9.80665 * total_mass, rel=1e-10)
+
+
+def test_every_problem_in_a_file_is_reported_with_its_field(tmp_path: Path) -> None:
+    text = """
+[model]
+dimension = 2
+[materials.steel]
+E = "200 GPa"
+nu = 0.3
+rho = "7850 kg/m^3"
+[sections.bar]
+type = "rectangle"
+height = "-10 mm"
+width = "10 mm"
+[points]
+a = [0, 0]
+b = ["1 m", "2 kg"]
+c = [1, 1]
+[members.m1]
+from = "a"
+to = "bb"
+section = "bar"
+material = "steal"
+elements = 0
+[supports.s]
+point = "a"
+fix = ["ux", "uz"]
+[masses.tip]
+point = "a"
+mass = "-1 kg"
+[extra]
+x = 1
+"""
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ModelError) as info:
+        load_structure(path)
+    msg = str(info.value)
+    for expected in (
+        "bad.toml: ",
+        "extra: unknown key",
+        "sections.bar.height = '-10 mm' (-0.01 m) must be positive",
+        "points.b[1]: '2 kg' has dimension [mass], expected length",
+        "members.m1.to = 'bb' is not defined (did you mean 'b'?)",
+        "members.m1.material = 'steal' is not defined (did you mean 'steel'?)",
+        "members.m1.elements = 0 must be at least 1",
+        "supports.s.fix: unknown DOF(s) ['uz']; allowed in 2D: ux, uy, rz",
+        "masses.tip.mass = '-1 kg' (-1 kg) must be non-negative",
+    ):
+        assert expected in msg, (expected, msg)
+
+
+def test_structure_level_rules(tmp_path: Path) -> None:
+    text = _text(2).replace('tip = ["661 mm", 0]', 'tip = [0, 0]\nlonely = [5, 5]')
+    with pytest.raises(ModelError) as info:
+        parse_structure(__import__("tomllib").loads(text))
+    msg = str(info.value)
+    assert "member 'arm': points 'root' and 'tip' coincide (length 0 m)" in msg
+    assert "point 'lonely': not an end of any member" in msg
+
+
+def test_mechanism_files_are_recognised() -> None:
+    assert is_mechanism({"bodies": {}, "joints": {}})
+    assert not is_mechanism(load_toml(EXAMPLES / "cantilever.toml"))
+    with pytest.raises(ModelError, match="describes a mechanism"):
+        parse_structure({"mechanism": {}, "bodies": {}})
+
+
+def test_two_and_three_dimensional_files_agree_in_plane(tmp_path: Path) -> None:
+    freqs = []
+    for dim in (2, 3):
+        path = tmp_path / f"c{dim}.toml"
+        path.write_text(_text(dim))
+        system = assemble_structure(load_structure(path))
+        freqs.append(modal_analysis(system.K, system.M, 8, constraints=system.constraints).frequencies_hz)
+    # the tube is axisymmetric: 3D has each planar bending frequency twice (the first three planar
+    # modes are bending; axial comes at c/4L = 1.9 kHz), torsion adds its own
+    for f in freqs[0][:3]:
+        assert np.sum(np.abs(freqs[1] - f) < 1e-8 * f) == 2
