@@ -201,3 +201,20 @@ def test_constraint_jacobian_matches_finite_differences():
     fd = np.column_stack([(system.residual(q + h * e, drive) - system.residual(q - h * e, drive)) / (2 * h)
                           for e in np.eye(system.n_coords)])
     np.testing.assert_allclose(J, fd, atol=1e-8)
+
+
+def test_sparse_and_dense_solvers_agree_and_both_detect_singularity():
+    from flexdyn.kinematics.planar import KinematicsOptions
+
+    mech = mechanism_from_dict(fourbar_dict(t_end=0.3, dt=0.01))
+    dense = solve_kinematics(mech, options=KinematicsOptions(linear_solver="dense"))
+    sparse = solve_kinematics(mech, options=KinematicsOptions(linear_solver="sparse"))
+    np.testing.assert_allclose(sparse.q, dense.q, atol=1e-12)
+    np.testing.assert_allclose(sparse.qdd, dense.qdd, atol=1e-9)
+    data = boom_dict({"lift": {"kind": "linear", "start": 1.9, "rate": 0.2}}, t_end=1.0, dt=0.02)
+    data["points"]["F"] = [-0.5, 0.0]
+    data["points"]["C"] = [0.9, 1.2]
+    data["points"]["T"] = [2.4, 3.2]
+    data["cylinders"]["lift"].update(min_length=1.0, stroke=1.5)
+    with pytest.raises(KinematicsError, match="singular configuration"):
+        solve_kinematics(mechanism_from_dict(data), options=KinematicsOptions(linear_solver="sparse"))

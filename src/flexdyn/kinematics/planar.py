@@ -31,13 +31,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from flexdyn.errors import KinematicsError
 from flexdyn.model.mechanism import LoadCase, Mechanism
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+
+SPARSE_FROM = 150  # coordinates (50 bodies): dense and sparse LU break even there (benchmarks/kinematics.py)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -59,6 +65,9 @@ class KinematicsOptions:
         million times, which no machine survives.
     stroke_slack
         Lengths may leave the stroke by this much before it is an error, m.
+    linear_solver
+        ``"dense"`` (LAPACK LU with a condition estimate), ``"sparse"`` (SuperLU) or ``"auto"``
+        (sparse from `SPARSE_FROM` coordinates on; benchmarks/kinematics.py measured the switch).
     """
 
     position_tolerance: float = 1e-11
@@ -66,6 +75,15 @@ class KinematicsOptions:
     assembly_iterations: int = 200
     singular_rcond: float = 1e-6
     stroke_slack: float = 1e-9
+    linear_solver: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.linear_solver not in ("auto", "dense", "sparse"):
+            raise ValueError(f"linear_solver = {self.linear_solver!r} must be 'auto', 'dense' or 'sparse'")
+
+    def use_sparse(self, n_coords: int) -> bool:
+        """Sparse LU for large systems (``auto``: from `SPARSE_FROM` coordinates on)."""
+        return self.linear_solver == "sparse" or (self.linear_solver == "auto" and n_coords >= SPARSE_FROM)
 
 
 @dataclass(frozen=True, slots=True)
@@ -283,6 +301,26 @@ class ConstraintSystem:
         J = np.bincount(flat, weights=vals, minlength=self.n_rows * n).astype(float)
         return np.asarray(J.reshape(self.n_rows, n))
 
+    def jacobian_sparse(self, q: FloatArray, *, scaled: bool = False) -> sp.csc_matrix:
+        """``Phi_q`` as a sparse CSC matrix (duplicates summed); with ``scaled``, ``Dr J Dc``
+        (rotation rows times L, rotation columns over L)."""
+        pos, As = self.att.positions(q)
+        w = self.use_w.copy()
+        if len(self.cyl_rows):
+            d = pos[self.cyl_rod] - pos[self.cyl_base]
+            u = d / np.linalg.norm(d, axis=1)[:, None]
+            is_cyl = self.use_cyl >= 0
+            w[is_cyl] = w[is_cyl] * u[self.use_cyl[is_cyl]]
+        a = self.use_att
+        As_u = As[a]
+        n = self.n_coords
+        rows = np.concatenate([self.use_row, self.use_row, self.use_row, self.const_flat // n])
+        cols = np.concatenate([self.att.col_x[a], self.att.col_y[a], self.att.col_t[a], self.const_flat % n])
+        vals = np.concatenate([w[:, 0], w[:, 1], -w[:, 0] * As_u[:, 1] + w[:, 1] * As_u[:, 0], self.const_val])
+        if scaled:
+            vals = vals * self.col_scale[cols] / self.row_scale[rows]
+        return sp.csc_matrix((vals, (rows, cols)), shape=(self.n_rows, n))
+
     def velocity_rhs(self, rate: FloatArray) -> FloatArray:
         """``-Phi_t``: the driver rates (m/s, rad/s) in the driver rows, zero elsewhere."""
         rhs = np.zeros(self.n_rows)
@@ -470,6 +508,58 @@ class ScaledLU:
         """``x`` with ``J^T x = b``."""
         y = sla.lu_solve((self.lu, self.piv), b * self.col_scale, trans=1, check_finite=False)
         return np.asarray(y / self.row_scale)
+
+
+class SparseScaledLU:
+    """SuperLU factors of the scaled sparse Jacobian, with the same interface as `ScaledLU`.
+
+    ``rcond`` is screened cheaply by the ratio of the smallest to the largest pivot of U; only
+    when that ratio is below 1e-3 is the 1-norm condition estimated (``onenormest`` of the
+    inverse, a few extra solves).
+    """
+
+    __slots__ = ("lu", "rcond", "row_scale", "col_scale")
+
+    def __init__(self, scaled: sp.csc_matrix, row_scale: FloatArray, col_scale: FloatArray) -> None:
+        """``scaled`` is the already scaled Jacobian ``Dr J Dc`` (`jacobian_sparse` with ``scaled``)."""
+        self.row_scale = row_scale
+        self.col_scale = col_scale
+        try:
+            self.lu = spla.splu(scaled)
+        except RuntimeError:  # exactly singular
+            self.lu = None
+            self.rcond = 0.0
+            return
+        pivots = np.abs(self.lu.U.diagonal())
+        ratio = float(pivots.min() / pivots.max()) if pivots.size and pivots.max() > 0 else 0.0
+        if ratio >= 1e-3:
+            self.rcond = ratio
+            return
+        n = scaled.shape[0]
+        lu = self.lu
+        inverse = spla.LinearOperator(
+            (n, n), matvec=lambda x: lu.solve(np.asarray(x, dtype=float).ravel()),
+            rmatvec=lambda x: lu.solve(np.asarray(x, dtype=float).ravel(), trans="T"), dtype=float,
+        )
+        anorm = float(abs(scaled).sum(axis=0).max())
+        self.rcond = float(1.0 / (anorm * spla.onenormest(inverse)))
+
+    def solve(self, b: FloatArray) -> FloatArray:
+        """``x`` with ``J x = b``."""
+        assert self.lu is not None
+        return np.asarray(self.lu.solve(b / self.row_scale) * self.col_scale)
+
+    def solve_transposed(self, b: FloatArray) -> FloatArray:
+        """``x`` with ``J^T x = b``."""
+        assert self.lu is not None
+        return np.asarray(self.lu.solve(b * self.col_scale, trans="T") / self.row_scale)
+
+
+def factorize(system: ConstraintSystem, q: FloatArray, sparse: bool) -> ScaledLU | SparseScaledLU:
+    """Factorize the scaled Jacobian at ``q``, dense or sparse."""
+    if sparse:
+        return SparseScaledLU(system.jacobian_sparse(q, scaled=True), system.row_scale, system.col_scale)
+    return ScaledLU(system.jacobian(q), system.row_scale, system.col_scale)
 
 
 def _scaled(system: ConstraintSystem, J: FloatArray) -> FloatArray:
@@ -725,7 +815,7 @@ class KinematicState:
     q: FloatArray
     qd: FloatArray
     qdd: FloatArray
-    lu: ScaledLU
+    lu: ScaledLU | SparseScaledLU
     newton_iterations: int
 
 
@@ -749,6 +839,7 @@ def iterate_motion(
     check_mobility(system, q0)
     q, iterations = assemble(system, q0, values[:, 0], opts)
     tol = opts.position_tolerance * system.length_scale
+    sparse = opts.use_sparse(system.n_coords)
     qd = np.zeros_like(q)
     qdd = np.zeros_like(q)
     for k, t in enumerate(times):
@@ -761,7 +852,7 @@ def iterate_motion(
             converged = False
             for iterations in range(1, opts.max_iterations + 1):
                 phi = system.residual(q, values[:, k])
-                lu = ScaledLU(system.jacobian(q), system.row_scale, system.col_scale)
+                lu = factorize(system, q, sparse)
                 if lu.rcond < opts.singular_rcond:
                     raise _singular_error(system, q, t, f"reciprocal condition number {lu.rcond:.3g}")
                 dq = lu.solve(-phi)
@@ -786,7 +877,7 @@ def iterate_motion(
                     time=t,
                     where=[g.name],
                 )
-        lu = ScaledLU(system.jacobian(q), system.row_scale, system.col_scale)
+        lu = factorize(system, q, sparse)
         if lu.rcond < opts.singular_rcond:
             raise _singular_error(system, q, t, f"reciprocal condition number {lu.rcond:.3g}")
         qd = lu.solve(system.velocity_rhs(rates[:, k]))
@@ -829,9 +920,10 @@ def solve_kinematics(
     qd = np.zeros_like(q)
     qdd = np.zeros_like(q)
     total = 0
-    for state in iterate_motion(system, grid, options):
-        q[state.index], qd[state.index], qdd[state.index] = state.q, state.qd, state.qdd
-        total += state.newton_iterations
+    with threadpool_limits(1, "blas"):  # small dense factorizations: one thread is faster
+        for state in iterate_motion(system, grid, options):
+            q[state.index], qd[state.index], qdd[state.index] = state.q, state.qd, state.qdd
+            total += state.newton_iterations
     return KinematicMotion(system=system, time=grid, q=q, qd=qd, qdd=qdd, newton_iterations=total)
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from flexdyn.kinematics.planar import (
     ConstraintSystem,
@@ -181,13 +182,15 @@ def solve_rigid_motion(
         from tqdm import tqdm
 
         states = tqdm(states, total=n_t, desc=f"rigid {case.name}", unit="step", leave=False, disable=None)
-    for state in states:
-        k = state.index
-        q[k], qd[k], qdd[k] = state.q, state.qd, state.qdd
-        lam[k] = multipliers(system, model, state, scales[:, k])
-        kinetic[k], potential[k] = energies(model, state.q, state.qd)
-        p_ext[k] = external_power(model, state.q, state.qd, scales[:, k])
-        iterations += state.newton_iterations
+    # small dense factorizations: one BLAS thread is faster on a loaded machine
+    with threadpool_limits(1, "blas"):
+        for state in states:
+            k = state.index
+            q[k], qd[k], qdd[k] = state.q, state.qd, state.qdd
+            lam[k] = multipliers(system, model, state, scales[:, k])
+            kinetic[k], potential[k] = energies(model, state.q, state.qd)
+            p_ext[k] = external_power(model, state.q, state.qd, scales[:, k])
+            iterations += state.newton_iterations
     driver_power = -np.sum(lam[:, system.driver_rows] * rates.T, axis=1) if len(system.driver_rows) else np.zeros(n_t)
     stats = SolverStats(
         steps=n_t,
