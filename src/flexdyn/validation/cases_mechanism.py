@@ -11,7 +11,8 @@ Cases
     ``x = r cos(phi) + sqrt(L^2 - (r sin(phi) - e)^2)`` and its derivatives.
 ``inverse-dynamics-power``
     Driver (and external-force) power against d/dt(kinetic + potential energy), pointwise by
-    central differences of the energy and over the whole motion (work against energy change).
+    fourth-order differences of the energy and over the whole motion (work against energy
+    change).
 ``static-equilibrium-virtual-work``
     Cylinder force of a boom at rest against virtual work, ``F = -dV/dl`` (tension positive),
     with dV/dl by central differences of V over poses assembled at l +- delta.
@@ -301,23 +302,26 @@ BOOM_L0 = math.dist((0.6, -0.9), (1.5, 0.0))
 
 
 def _power_checks(name: str, label: str, motion: Any) -> list[Check]:
-    """Pointwise power balance by central differences of the energy (interior samples).
+    """Pointwise power balance against a fourth-order central difference of the energy
+    ``(-E[k+2] + 8 E[k+1] - 8 E[k-1] + E[k-2]) / (12 h)`` (interior samples).
 
-    Tolerance: the central difference has the truncation error h^2/6 |E'''|; E''' is estimated
-    by third differences of the sampled energy and the tolerance is 3 times the largest such
-    error, relative to max |P| (plus the solver floor 1e-9).
+    Tolerance: the stencil's truncation error is h^4/30 |E^(5)|; E^(5) is estimated by fifth
+    differences of the sampled energy, and the tolerance is 3 times the largest such error,
+    relative to max |P|, plus the rounding of the stencil (eps max|E| / h) and the solver floor
+    1e-9.
     """
     t = motion.time
     h = float(t[1] - t[0])
     E = motion.kinetic + motion.potential
     P = motion.driver_power + motion.external_power
-    dE = (E[2:] - E[:-2]) / (2 * h)
-    err = float(np.max(np.abs(dE - P[1:-1])))
+    dE = (-E[4:] + 8 * E[3:-1] - 8 * E[1:-3] + E[:-4]) / (12 * h)
+    err = float(np.max(np.abs(dE - P[2:-2])))
     scale = float(np.max(np.abs(P)))
-    third = np.abs(np.diff(E, 3)) / h**3
-    truncation = h**2 / 6 * float(np.max(third)) if len(third) else 0.0
-    tol = 3 * truncation / scale + 1e-9
-    return [Check(case=name, quantity=f"{label}: max |P - dE/dt| (central differences), W (scale max|P|)",
+    fifth = np.abs(np.diff(E, 5)) / h**5
+    truncation = h**4 / 30 * float(np.max(fifth)) if len(fifth) else 0.0
+    rounding = 10 * EPS * float(np.max(np.abs(E))) / h
+    tol = 3 * (truncation + rounding) / scale + 1e-9
+    return [Check(case=name, quantity=f"{label}: max |P - dE/dt| (4th-order differences), W (scale max|P|)",
                   computed=err, reference=0.0, tolerance=tol, scale=scale)]
 
 
@@ -328,8 +332,8 @@ def inverse_dynamics_power() -> list[Check]:
     1. Boom lifted by its cylinder along the seed's sine ramp (F l' power): work of the cylinder
        (trapezoid rule) against the energy change over the motion; tolerance 3 x the Richardson
        estimate |W_h - W_2h| / 3 of the quadrature error, relative to the energy change.
-    2. The same motion pointwise (interior samples; the kink of the ramp's acceleration at tau
-       is excluded as central differences straddling it are only first-order).
+    2. The same motion pointwise (it ends at tau, so the jump of the ramp's acceleration there
+       never sits inside a difference stencil).
     3. Four-bar driven by a motor, with gravity: pointwise.
     4. Slider-crank with a table-scaled external force on the piston: pointwise.
     """
