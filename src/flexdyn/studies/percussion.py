@@ -1,0 +1,499 @@
+"""Seed 001's percussion robot: does link flexibility spoil the strike on the steel pan?
+
+``flexdyn study percussion [--out DIR]`` runs the 4-DOF arm of ``examples/percussion_arm.toml``
+from note G#4 to note D4 in 0.238 s, holds the joints and continues to 0.4 s (gravity -z, no
+damping), and writes:
+
+- rigid analysis: tip path and displacement, joint torques (RNEA, cross-checked against the
+  Lagrangian computation), the pan with its notes and the path, an animation (GIF);
+- flexible analysis (the nonlinear 3D engine, `flexdyn.nonlinear.spatial`): every link a
+  geometrically exact beam, joints prescribed by their laws then held, the positioning error
+  ``E = delta_rigid - delta_flexible`` after the move in the X-Z, X-Y, Y-Z planes and on the note
+  surface, von Mises stress per link, the first natural frequencies at the start pose;
+- ``summary.json`` and ``report.md`` answering the seed's question and testing its claim that
+  "the greatest deviation occurs when joint accelerations are at their minimum".
+
+Both models start from the same undeformed pose at rest (as a multibody model started from its
+CAD geometry does): the flexible arm therefore also sags under gravity from t = 0.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexdyn.errors import FlexdynError, ModelError, ProblemCollector
+from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json, atomic_write_text
+from flexdyn.kinematics.serial import forward_kinematics
+from flexdyn.model.fields import TableReader, load_toml
+from flexdyn.model.material import Material
+from flexdyn.model.serial_arm import SerialArm, beam_frame
+from flexdyn.model.serial_loader import serial_arm_from_dict
+from flexdyn.results import SimulationResult
+from flexdyn.rigid.serial_dynamics import inverse_dynamics_lagrange, inverse_dynamics_rnea
+from flexdyn.studies.steel_pan import PanSetup, parse_pan
+
+FloatArray = NDArray[np.float64]
+
+STUDY_NAME = "percussion"
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "percussion_arm.toml"
+
+__all__ = [
+    "STUDY_NAME",
+    "run_study",
+    "load_percussion_model",
+    "rigid_analysis",
+    "FlexibleSettings",
+    "build_flexible_model",
+    "flexible_analysis",
+    "RigidMove",
+]
+
+
+# ---------------------------------------------------------------------------------------------
+# model
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FlexibleSettings:
+    """Discretisation of the flexible analysis.
+
+    Parameters
+    ----------
+    elements_per_link
+        Beam elements of each link, one entry per link.
+    time_step
+        Integrator step, s.
+    rho_inf
+        Spectral radius at infinite frequency of generalized-alpha, 1.
+    """
+
+    elements_per_link: tuple[int, ...]
+    time_step: float = 5e-4
+    rho_inf: float = 0.9
+
+
+def parse_flexible_settings(table: Any, n_links: int, source: str | None = None) -> FlexibleSettings:
+    """Read the optional ``[flexible]`` table (``elements_per_link``, ``time_step``, ``rho_inf``)."""
+    if table is None:
+        return FlexibleSettings(elements_per_link=(4,) * n_links)
+    c = ProblemCollector(source)
+    r = TableReader(table, "flexible", c)
+    raw = r.raw("elements_per_link")
+    elements: tuple[int, ...] = (4,) * n_links
+    if raw is not None:
+        values = [raw] * n_links if isinstance(raw, int) and not isinstance(raw, bool) else raw
+        if not isinstance(values, list) or len(values) != n_links or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in values):
+            r.problem("elements_per_link", f"= {raw!r}: expected a positive integer or a list of {n_links} positive integers")
+        else:
+            elements = tuple(values)
+    dt = r.quantity("time_step", "time", default=5e-4, positive=True)
+    rho = r.number("rho_inf", default=0.9, minimum=0.0, maximum=1.0)
+    r.unknown_keys()
+    c.raise_if_any()
+    return FlexibleSettings(elements_per_link=elements, time_step=dt, rho_inf=rho)
+
+
+def load_percussion_model(path: str | Path | None = None) -> tuple[SerialArm, PanSetup, FlexibleSettings]:
+    """The arm, the placed pan and the flexible settings of a percussion model file."""
+    file = Path(path) if path is not None else EXAMPLE
+    data = load_toml(file)
+    arm = serial_arm_from_dict(data, source=str(file), extra_tables=("pan", "flexible"))
+    if "pan" not in data:
+        raise ModelError("pan: missing; the percussion study needs a [pan] table", source=str(file))
+    pan = parse_pan(data["pan"], source=str(file))
+    settings = parse_flexible_settings(data.get("flexible"), arm.n_joints, source=str(file))
+    return arm, pan, settings
+
+
+# ---------------------------------------------------------------------------------------------
+# rigid analysis
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RigidMove:
+    """Rigid-body motion of the arm on a time grid (SI).
+
+    ``q, qd, qdd, torque``: (n_t, n); ``origins``: D-H frame origins 0..n, (n_t, n + 1, 3) m;
+    ``tip``: tool tip, (n_t, 3) m; ``delta``: tip displacement from t = 0, (n_t, 3) m;
+    ``lagrange_torque_difference``: max |tau_RNEA - tau_Lagrange| along the move, N m.
+    """
+
+    time: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    torque: FloatArray
+    origins: FloatArray
+    tip: FloatArray
+    delta: FloatArray
+    lagrange_torque_difference: float
+
+
+def rigid_analysis(arm: SerialArm, time: FloatArray) -> RigidMove:
+    """Kinematics and RNEA torques of the rigid arm following its joint laws at ``time`` (s)."""
+    q, qd, qdd = arm.joint_motion(time)
+    frames = forward_kinematics(arm.dh, q)
+    origins = frames[..., :3, 3]
+    tip = frames[:, -1, :3, :3] @ arm.tool + frames[:, -1, :3, 3]
+    torque = inverse_dynamics_rnea(arm, q, qd, qdd)
+    lagrange = inverse_dynamics_lagrange(arm, q, qd, qdd)
+    return RigidMove(
+        time=np.asarray(time, dtype=float), q=q, qd=qd, qdd=qdd, torque=torque, origins=origins, tip=tip,
+        delta=tip - tip[0], lagrange_torque_difference=float(np.abs(torque - lagrange).max()),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# flexible analysis (nonlinear 3D engine)
+# ---------------------------------------------------------------------------------------------
+
+
+def build_flexible_model(arm: SerialArm, settings: FlexibleSettings, *, stiffness_scale: float = 1.0) -> Any:
+    """The arm as a chain of geometrically exact 3D beams (`flexdyn.nonlinear.spatial.chain`).
+
+    Link i is a beam from the origin of D-H frame i-1 to that of frame i in the start pose
+    (q = 0), with its section's y axis along the one the rigid model uses; its lumped mass sits
+    at the beam end that ``lumped_position`` names (0 or 1). Joint i turns about ``z_{i-1}``
+    and follows its law (held after the move). ``stiffness_scale`` multiplies Young's modulus
+    (the rigid-limit check); the density is unchanged.
+
+    Raises
+    ------
+    ModelError
+        If a link is not flexible, has a lumped mass inside the link, or the tool point is not
+        the origin of the last frame.
+    """
+    from flexdyn.nonlinear.signals import Polynomial
+    from flexdyn.nonlinear.spatial.chain import ChainJoint, ChainLink, build_chain
+
+    c = ProblemCollector()
+    if np.linalg.norm(arm.tool) > 0:
+        c.add(f"serial arm '{arm.name}': the flexible model's tip is the end of the last link; tool = {arm.tool.tolist()} m must be 0")
+    if len(settings.elements_per_link) != arm.n_joints:
+        c.add(f"flexible.elements_per_link: {len(settings.elements_per_link)} entries for {arm.n_joints} links")
+    frames = forward_kinematics(arm.dh, np.zeros(arm.n_joints))
+    links = []
+    joints = []
+    for i, link in enumerate(arm.links):
+        if not link.flexible or link.section is None or link.material is None:
+            c.add(f"link '{link.name}': the flexible analysis needs every link flexible with a section and a material")
+            continue
+        if link.lumped_mass > 0 and link.lumped_position not in (0.0, 1.0):
+            c.add(f"link '{link.name}': lumped_position = {link.lumped_position} must be 0 or 1 for the flexible chain (a beam end)")
+            continue
+        R = frames[i + 1, :3, :3]
+        start, end = frames[i, :3, 3], frames[i + 1, :3, 3]
+        _, _, axes = beam_frame(link.dh)
+        y_axis = R @ axes[:, 1]
+        mat = link.material
+        if stiffness_scale != 1.0:
+            mat = Material(name=f"{mat.name} x{stiffness_scale:g}", E=mat.E * stiffness_scale, nu=mat.nu, rho=mat.rho, yield_stress=mat.yield_stress)
+        at_end = link.lumped_position == 1.0
+        links.append(ChainLink(
+            name=link.name, start=tuple(start), end=tuple(end), section=link.section, material=mat,
+            n_elements=settings.elements_per_link[i] if i < len(settings.elements_per_link) else 4,
+            y_axis=tuple(y_axis),
+            start_mass=0.0 if at_end else link.lumped_mass, end_mass=link.lumped_mass if at_end else 0.0,
+        ))
+        law = arm.joint_laws[i]
+        joints.append(ChainJoint(
+            name=law.name, axis=tuple(frames[i, :3, 2]),
+            angle=Polynomial(coefficients=law.coefficients, hold_after=law.duration if law.hold else None),
+        ))
+    c.raise_if_any()
+    return build_chain(name=arm.name, links=links, joints=joints, gravity=tuple(arm.gravity))
+
+
+def flexible_analysis(
+    arm: SerialArm, settings: FlexibleSettings, *, t_end: float | None = None, stiffness_scale: float = 1.0
+) -> SimulationResult:
+    """Simulate the flexible arm with the nonlinear 3D engine (no damping) to ``t_end`` (default
+    ``arm.end_time``). Returns the engine's `SimulationResult` (``point:tip``, ``point:<link>.end``,
+    ``joint_angle:<j>``, ``joint_torque:<j>``, ``stress_vm_max:<link>``, energies)."""
+    from flexdyn.nonlinear.spatial.simulate3d import simulate
+
+    model = build_flexible_model(arm, settings, stiffness_scale=stiffness_scale)
+    return simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, rho_inf=settings.rho_inf)
+
+
+def start_frequencies(arm: SerialArm, settings: FlexibleSettings, n_modes: int = 6) -> FloatArray:
+    """Lowest natural frequencies (Hz) of the flexible arm in its start pose, joints locked."""
+    from flexdyn.nonlinear.spatial.simulate3d import natural_frequencies
+
+    return natural_frequencies(build_flexible_model(arm, settings), n_modes=n_modes)
+
+
+# ---------------------------------------------------------------------------------------------
+# the study
+# ---------------------------------------------------------------------------------------------
+
+
+def _note_frame(pan: PanSetup, name: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Centre, radial (outward, tangent), circumferential (tangent) and normal unit vectors of a note."""
+    centre, normal = pan.note(name)
+    radial = centre - pan.placement.origin
+    radial = radial - (radial @ normal) * normal
+    radial /= np.linalg.norm(radial)
+    return centre, radial, np.cross(normal, radial), normal
+
+
+def _bowl_profile(pan: PanSetup) -> tuple[FloatArray, FloatArray]:
+    """Section of the bowl through the pan axis, as (signed distance, base-frame z), m."""
+    s = np.linspace(-pan.layout.rim_radius, pan.layout.rim_radius, 201)
+    return s, pan.placement.origin[2] + pan.layout.surface_height(np.abs(s))
+
+
+def _claim_test(time: FloatArray, deviation: FloatArray, qdd: FloatArray, move_time: float) -> dict[str, Any]:
+    """Where is the deviation largest, and how large are the joint accelerations there?"""
+    k = int(np.argmax(deviation))
+    during = time <= move_time
+    k_move = int(np.argmax(np.where(during, deviation, -np.inf)))
+    acc_norm = np.linalg.norm(qdd, axis=1)
+    acc_move = acc_norm[during]
+    t_move = time[during]
+    return {
+        "t_max_deviation_s": float(time[k]),
+        "max_deviation_mm": float(deviation[k] * 1e3),
+        "joint_acceleration_norm_there_rad_s2": float(acc_norm[k]),
+        "t_max_deviation_during_move_s": float(time[k_move]),
+        "max_deviation_during_move_mm": float(deviation[k_move] * 1e3),
+        "joint_acceleration_norm_there_during_move_rad_s2": float(acc_norm[k_move]),
+        "t_min_joint_acceleration_during_move_s": float(t_move[int(np.argmin(acc_move))]),
+        "t_max_joint_acceleration_during_move_s": float(t_move[int(np.argmax(acc_move))]),
+        "max_joint_acceleration_norm_rad_s2": float(acc_move.max()),
+        "deviation_at_min_acceleration_mm": float(deviation[during][int(np.argmin(acc_move))] * 1e3),
+    }
+
+
+def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = None, flexible: bool = True) -> dict[str, Any]:
+    """Run the percussion study and write its figures, GIF, CSV, summary.json and report.md.
+
+    Parameters
+    ----------
+    out_dir
+        Output directory (replaced atomically when everything is written).
+    quick
+        Coarser flexible model (1-3 elements per link, larger step) and fewer animation frames,
+        for tests and a first look.
+    model_path
+        Model file; default ``examples/percussion_arm.toml``.
+    flexible
+        Run the flexible analysis (set ``False`` for the rigid part only).
+    """
+    from flexdyn.post import percussion_plots as pp
+
+    start_clock = _time.perf_counter()
+    arm, pan, settings = load_percussion_model(model_path)
+    if quick:
+        settings = FlexibleSettings(elements_per_link=tuple(max(1, min(2, n)) for n in settings.elements_per_link),
+                                    time_step=max(settings.time_step, 1e-3), rho_inf=settings.rho_inf)
+    n_dt = int(round(arm.end_time / settings.time_step))
+    time = np.linspace(0.0, n_dt * settings.time_step, n_dt + 1)
+    rigid = rigid_analysis(arm, time)
+    names = [law.name for law in arm.joint_laws]
+    note_names, note_centres, note_normals = pan.notes_in_base()
+    g_centre, _ = pan.note(pan.start_note)
+    d_centre, _ = pan.note(pan.end_note)
+    k_move = int(np.searchsorted(time, arm.move_time - 1e-12))
+    clearance = pan.clearance(rigid.tip[: k_move + 1])
+
+    flex: SimulationResult | None = None
+    flex_reason = ""
+    freqs: FloatArray | None = None
+    if flexible:
+        try:
+            flex = flexible_analysis(arm, settings)
+            freqs = start_frequencies(arm, settings)
+        except ImportError as exc:
+            flex_reason = f"the nonlinear 3D engine is not available ({exc})"
+        except FlexdynError as exc:
+            flex_reason = f"the flexible analysis failed: {exc}"
+    else:
+        flex_reason = "flexible analysis not requested"
+
+    summary: dict[str, Any] = {
+        "model": str(model_path or EXAMPLE),
+        "move_time_s": arm.move_time,
+        "end_time_s": arm.end_time,
+        "note_size_mm": pan.layout.note_size * 1e3,
+        "max_joint_torque_Nm": np.abs(rigid.torque).max(axis=0).tolist(),
+        "max_joint_torque_Nm_source": "rigid model, RNEA",
+        "rigid": {
+            "tip_move_distance_mm": float(np.linalg.norm(rigid.tip[k_move] - rigid.tip[0]) * 1e3),
+            "tip_path_length_mm": float(np.sum(np.linalg.norm(np.diff(rigid.tip[: k_move + 1], axis=0), axis=1)) * 1e3),
+            "tip_start_to_note_mm": {pan.start_note: float(np.linalg.norm(rigid.tip[0] - g_centre) * 1e3)},
+            "tip_end_to_note_mm": {pan.end_note: float(np.linalg.norm(rigid.tip[k_move] - d_centre) * 1e3)},
+            "min_clearance_above_bowl_mm": float(np.nanmin(clearance) * 1e3),
+            "max_clearance_above_bowl_mm": float(np.nanmax(clearance) * 1e3),
+            "max_tip_speed_m_s": float(np.linalg.norm(np.gradient(rigid.tip, time, axis=0), axis=1).max()),
+            "max_abs_torque_difference_RNEA_vs_Lagrange_Nm": rigid.lagrange_torque_difference,
+            "link_masses_kg": arm.link_masses().tolist(),
+        },
+        "flexible": {"available": flex is not None, "reason": flex_reason},
+        "max_abs_error_after_move_mm": None,
+        "error_to_note_ratio": None,
+        "max_von_mises_MPa_by_link": None,
+        "first_frequencies_hz_at_start": None,
+    }
+
+    E = None
+    delta_flex = None
+    if flex is not None:
+        tip_f = np.asarray(flex["point:tip"])
+        delta_flex = tip_f - tip_f[0]
+        E = rigid.delta - delta_flex
+        after = time >= arm.move_time - 1e-12
+        Ea = np.abs(E[after])
+        summary["max_abs_error_after_move_mm"] = {
+            "x": float(Ea[:, 0].max() * 1e3), "y": float(Ea[:, 1].max() * 1e3), "z": float(Ea[:, 2].max() * 1e3),
+            "total": float(np.linalg.norm(E[after], axis=1).max() * 1e3),
+        }
+        summary["error_to_note_ratio"] = summary["max_abs_error_after_move_mm"]["total"] / (pan.layout.note_size * 1e3)
+        summary["max_von_mises_MPa_by_link"] = [float(np.max(flex[f"stress_vm_max:{link.name}"]) / 1e6) for link in arm.links]
+        summary["first_frequencies_hz_at_start"] = [float(f) for f in (freqs if freqs is not None else [])]
+        summary["max_joint_torque_flexible_Nm"] = [float(np.abs(flex[f"joint_torque:{n}"]).max()) for n in names]
+        deviation = np.abs(np.linalg.norm(rigid.delta, axis=1) - np.linalg.norm(delta_flex, axis=1))
+        summary["claim_greatest_deviation_at_minimum_acceleration"] = {
+            "deviation": "| |delta_rigid| - |delta_flexible| | (the seed's Fig. 8)",
+            **_claim_test(time, deviation, rigid.qdd, arm.move_time),
+            "error_norm": {**_claim_test(time, np.linalg.norm(E, axis=1), rigid.qdd, arm.move_time)},
+        }
+        summary["flexible"].update({
+            "elements_per_link": list(settings.elements_per_link), "time_step_s": settings.time_step,
+            "rho_inf": settings.rho_inf, "steps": flex.stats.steps, "newton_iterations": flex.stats.newton_iterations,
+            "max_joint_angle_tracking_error_rad": float(max(np.abs(flex[f"joint_angle:{n}"] - rigid.q[:, j]).max() for j, n in enumerate(names))),
+        })
+
+    with atomic_output_dir(out_dir) as work:
+        import matplotlib.pyplot as plt
+
+        def save(fig: Any, name: str) -> None:
+            fig.savefig(work / name, dpi=110)
+            plt.close(fig)
+
+        save(pp.plot_tip_displacement(time, rigid.delta, delta_flex, move_time=arm.move_time), "tip_displacement.png")
+        save(pp.plot_joint_torques(time, rigid.torque, rigid.qdd, names, move_time=arm.move_time,
+                                   flexible_torques=None if flex is None else np.column_stack([flex[f"joint_torque:{n}"] for n in names])),
+             "joint_torques.png")
+        save(pp.plot_pan(note_names, note_centres, note_normals, pan.placement.origin, pan.layout.rim_radius,
+                         pan.layout.note_size, rigid.tip[: k_move + 1], highlight=(pan.start_note, pan.end_note),
+                         base_origin=np.zeros(3), bowl_profile=_bowl_profile(pan)), "pan_layout.png")
+        flex_points = None
+        if flex is not None:
+            flex_points = np.stack([np.broadcast_to(np.zeros(3), (len(time), 3))] + [np.asarray(flex[f"point:{link.name}.end"]) for link in arm.links], axis=1)
+            assert E is not None
+            save(pp.plot_error_planes(time, E, note_size=pan.layout.note_size, move_time=arm.move_time), "error_planes.png")
+            centre, radial, circ, normal = _note_frame(pan, pan.end_note)
+            after = time >= arm.move_time - 1e-12
+            Et = np.column_stack([E[after] @ radial, E[after] @ circ])
+            save(pp.plot_error_locus_on_note(Et, E[after] @ normal, note_size=pan.layout.note_size, note_name=pan.end_note), "error_locus_on_note.png")
+            stresses = {link.name: np.asarray(flex[f"stress_vm_max:{link.name}"]) for link in arm.links}
+            yield_stress = arm.links[0].material.yield_stress if arm.links[0].material is not None else None
+            save(pp.plot_von_mises(time, stresses, move_time=arm.move_time, yield_stress=yield_stress), "von_mises.png")
+        pp.animate_arm(work / "arm_motion.gif", time, rigid.origins, note_centres, pan.placement.origin, pan.layout.rim_radius,
+                       flexible_points=flex_points, n_frames=25 if quick else 60)
+        header = ["time_s"] + [f"q_{n} [rad]" for n in names] + [f"tau_{n} [N m]" for n in names] + ["tip_x [m]", "tip_y [m]", "tip_z [m]"]
+        cols = [time] + [rigid.q[:, j] for j in range(arm.n_joints)] + [rigid.torque[:, j] for j in range(arm.n_joints)] + [rigid.tip[:, k] for k in range(3)]
+        if E is not None and delta_flex is not None:
+            header += ["delta_flex_x [m]", "delta_flex_y [m]", "delta_flex_z [m]", "E_x [m]", "E_y [m]", "E_z [m]"]
+            cols += [delta_flex[:, k] for k in range(3)] + [E[:, k] for k in range(3)]
+        atomic_write_csv(work / "time_histories.csv", header, cols)
+        summary["runtime_s"] = _time.perf_counter() - start_clock
+        atomic_write_json(work / "summary.json", summary)
+        atomic_write_text(work / "report.md", _report(summary, arm, pan))
+    return summary
+
+
+def _fmt(values: Any, digits: int = 3) -> str:
+    return ", ".join(f"{v:.{digits}g}" for v in values)
+
+
+def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
+    r = s["rigid"]
+    lines = [
+        "# Percussion robot (seed 001): rigid against flexible links",
+        "",
+        f"Model: `{s['model']}`. Move {pan.start_note} -> {pan.end_note} in {s['move_time_s']:g} s, joints then held, "
+        f"run to {s['end_time_s']:g} s, gravity -z, no damping.",
+        "",
+        "## Rigid arm",
+        "",
+        f"- The rigid tip moves {r['tip_move_distance_mm']:.1f} mm (path length {r['tip_path_length_mm']:.1f} mm, peak speed "
+        f"{r['max_tip_speed_m_s']:.2f} m/s); it starts {r['tip_start_to_note_mm'][pan.start_note]:.3f} mm from the centre of "
+        f"{pan.start_note} and ends {r['tip_end_to_note_mm'][pan.end_note]:.3f} mm from that of {pan.end_note}.",
+        f"- Height of the tip above the bowl during the move: {r['min_clearance_above_bowl_mm']:.2f} to "
+        f"{r['max_clearance_above_bowl_mm']:.1f} mm.",
+        f"- Peak joint torques (RNEA, gravity included): {_fmt(s['max_joint_torque_Nm'])} N m for "
+        f"{', '.join(law.name for law in arm.joint_laws)}; the independent Lagrangian computation agrees to "
+        f"{r['max_abs_torque_difference_RNEA_vs_Lagrange_Nm']:.2e} N m.",
+        "",
+        "## Flexible arm",
+        "",
+    ]
+    if not s["flexible"]["available"]:
+        lines += [
+            f"**Not computed**: {s['flexible']['reason']}. The seed's question (does flexibility spoil the strike?) and its",
+            "claim about joint accelerations can therefore not be answered by this run; the rigid results above stand.",
+            "",
+        ]
+        return "\n".join(lines)
+    e = s["max_abs_error_after_move_mm"]
+    ratio = s["error_to_note_ratio"]
+    c = s["claim_greatest_deviation_at_minimum_acceleration"]
+    verdict = "does not spoil" if ratio < 0.1 else ("may spoil" if ratio < 0.5 else "spoils")
+    f = s["flexible"]
+    lines += [
+        f"Nonlinear 3D engine: geometrically exact beams, {f['elements_per_link']} elements per link, step "
+        f"{f['time_step_s'] * 1e3:g} ms, generalized-alpha rho_inf = {f['rho_inf']:g}; {f['steps']} steps. Joint-angle "
+        f"tracking error {f['max_joint_angle_tracking_error_rad']:.1e} rad.",
+        "",
+        f"- First natural frequencies at the start pose (joints locked): {_fmt(s['first_frequencies_hz_at_start'])} Hz.",
+        f"- Positioning error after {s['move_time_s']:g} s, max |E|: x {e['x']:.3f} mm, y {e['y']:.3f} mm, z {e['z']:.3f} mm, "
+        f"total {e['total']:.3f} mm, i.e. {ratio * 100:.2f} % of the {s['note_size_mm']:.0f} mm note.",
+        f"- Peak von Mises stress per link: {_fmt(s['max_von_mises_MPa_by_link'])} MPa "
+        f"(yield of the chosen 6061-T6: 276 MPa).",
+        "",
+        "## Answer to the seed's question",
+        "",
+        f"With these links the flexibility **{verdict}** the strike: the largest positioning error after the move is "
+        f"{e['total']:.2f} mm against a {s['note_size_mm']:.0f} mm note (ratio {ratio:.3f}).",
+        "",
+        "## The seed's claim: \"the greatest deviation occurs when joint accelerations are at their minimum\"",
+        "",
+        f"Deviation = {c['deviation']}. Its maximum over the run, {c['max_deviation_mm']:.3f} mm, occurs at "
+        f"t = {c['t_max_deviation_s']:.4f} s, where the joint-acceleration norm is {c['joint_acceleration_norm_there_rad_s2']:.1f} rad/s^2 "
+        f"(during the move the norm ranges from 0 at t = {c['t_min_joint_acceleration_during_move_s']:.3f} s to "
+        f"{c['max_joint_acceleration_norm_rad_s2']:.1f} rad/s^2 at t = {c['t_max_joint_acceleration_during_move_s']:.3f} s; after "
+        f"the move it is 0). During the move the largest deviation, {c['max_deviation_during_move_mm']:.3f} mm, is at "
+        f"t = {c['t_max_deviation_during_move_s']:.4f} s (acceleration norm {c['joint_acceleration_norm_there_during_move_rad_s2']:.1f} rad/s^2); "
+        f"at the instant of minimum acceleration the deviation is {c['deviation_at_min_acceleration_mm']:.3f} mm.",
+        "",
+        _claim_verdict(c),
+        "",
+        f"Runtime of the study: {s.get('runtime_s', float('nan')):.1f} s.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _claim_verdict(c: dict[str, Any]) -> str:
+    near_min = abs(c["t_max_deviation_during_move_s"] - c["t_min_joint_acceleration_during_move_s"]) < 0.02
+    after = c["t_max_deviation_s"] > 0.238
+    parts = []
+    if near_min:
+        parts.append("During the move the deviation does peak near the instant of minimum joint acceleration: the claim holds for the move.")
+    else:
+        parts.append("During the move the deviation does not peak at the instant of minimum joint acceleration: the claim does not hold for the move.")
+    if after:
+        parts.append("Over the whole run the largest deviation comes after the joints stop (accelerations zero, but the stop is an acceleration jump): "
+                     "it is the response to the jump, not to low acceleration as such.")
+    return " ".join(parts)
