@@ -250,6 +250,9 @@ def _step(
 ) -> _State:
     h = t1 - s.t
     am, af, gam, bet = ga.alpha_m, ga.alpha_f, ga.gamma, ga.beta
+    new_step = getattr(problem, "new_step", None)
+    if new_step is not None:
+        new_step()  # a problem that reuses its tangent recomputes it once per step
     free = problem.free
     nf = len(free)
     m = problem.n_con

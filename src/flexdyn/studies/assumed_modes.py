@@ -135,18 +135,19 @@ def clamped_free_modes(link: FlexibleLink, n_modes: int) -> ModeSet:
     L = link.length
     mu = link.tip_mass / (link.rhoA * L)
 
-    def det(bL: float) -> float:
-        # scaled by 1/cosh to keep it O(1) for large bL
-        return float(np.linalg.det(_tip_conditions(bL, mu))) / math.cosh(bL) ** 2 * (1 + mu * bL) ** -1
+    def det(bL: float | FloatArray) -> FloatArray:
+        # determinant of the 2x2 tip conditions, scaled by 1/(cosh^2 (1 + mu bL)) to stay O(1)
+        ch, sh, c, s = np.cosh(bL), np.sinh(bL), np.cos(bL), np.sin(bL)
+        a11, a12 = ch + c, sh + s
+        a21, a22 = sh - s + mu * bL * (ch - c), ch + c + mu * bL * (sh - s)
+        return np.asarray((a11 * a22 - a12 * a21) / (ch**2 * (1.0 + mu * bL)), dtype=float)
 
     roots: list[float] = []
     grid = np.linspace(0.05, 4.0 * (n_modes + 1), 4000 * (n_modes + 1))
-    vals = [det(g) for g in grid]
-    for a, b_, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
-        if fa == 0.0 or fa * fb < 0:
-            roots.append(brentq(det, a, b_, xtol=1e-14))
-            if len(roots) == n_modes:
-                break
+    vals = det(grid)
+    sign_change = np.nonzero((vals[:-1] == 0.0) | (vals[:-1] * vals[1:] < 0))[0]
+    for i in sign_change[:n_modes]:
+        roots.append(brentq(lambda z: float(det(z)), grid[i], grid[i + 1], xtol=1e-14))
     if len(roots) < n_modes:
         raise SolverError(f"assumed modes: found only {len(roots)} of {n_modes} roots of the frequency equation")
     bLs = np.asarray(roots)

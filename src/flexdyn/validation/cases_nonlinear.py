@@ -221,3 +221,68 @@ def spin_up_stiffening() -> list[Check]:
         Check(case="spin-up-stiffening", quantity="linear model without stiffening exceeds L (1 = yes)",
               computed=float(np.abs(w_lin[finite]).max() > 10.0), reference=1.0, tolerance=0.0),
     ]
+
+
+def rotating_beam_flap_frequency(omega: float, *, n_elements: int = 6, dt: float = 0.02, ramp: float = 2.0,
+                                 t_measure: float = 3.5) -> tuple[float, float]:
+    """(FE, assumed-modes) first out-of-plane (flap) frequency, rad/s, of a beam spinning at ``omega``.
+
+    3D engine: a cantilever (L = 1 m, EI = 1 N m^2, rhoA = 1 kg/m) on a hub turning about z by a
+    prescribed spin-up to ``omega`` (rad/s) in ``ramp`` s; a short z-pulse at the tip then
+    excites flap vibration, whose frequency is fitted (least squares, two sinusoids and an
+    offset). Reference: the assumed-modes eigenvalue problem (diag(omega_i^2) + Omega^2 Kg)
+    with 6 clamped-free modes; out-of-plane motion has centrifugal stiffening but no softening.
+    """
+    from scipy.optimize import least_squares
+
+    from flexdyn.nonlinear.model import Anchor, Beam, BeamProperties, FlexibleSystem, Joint, PointLoad, PointOutput, PrescribedAngle
+    from flexdyn.nonlinear.signals import FunctionSignal, SpinUp
+    from flexdyn.nonlinear.simulate import simulate
+    from flexdyn.studies.assumed_modes import FlexibleLink, clamped_free_modes, modal_matrices
+
+    mm = modal_matrices(clamped_free_modes(FlexibleLink(length=1.0, EI=1.0, rhoA=1.0), 6))
+    ref = np.sqrt(np.linalg.eigvalsh(mm.stiffness + omega**2 * mm.Kg))
+    # shear and axial stiffness 1e4 and 1e5 EI/L^2: their effect on the frequency is ~1e-4
+    props = BeamProperties(EA=1e5, GAy=1e4, GAz=1e4, EIz=1.0, EIy=1.0, GJ=1.0, rhoA=1.0, rhoIz=1e-6, rhoIy=1e-6,
+                           rhoJ=2e-6)
+    t_kick = ramp + 0.1
+    pulse = FunctionSignal(value=lambda t: 1.0 if ramp <= t < t_kick else 0.0)
+    model = FlexibleSystem(
+        name="rotating beam, flap", dim=3,
+        beams=(Beam(name="b", start=(0.0, 0.0, 0.0), end=(1.0, 0.0, 0.0), n_elements=n_elements, properties=props),),
+        joints=(Joint(name="hub", kind="revolute", b=Anchor(body="b", end="start"), axis=(0.0, 0.0, 1.0),
+                      drive=PrescribedAngle(signal=SpinUp(omega_final=omega, ramp_time=ramp))),),
+        loads=(PointLoad(name="kick", at=Anchor(body="b", end="end"), force=(0.0, 0.0, 0.05), scale=pulse),),
+        outputs=(PointOutput(name="tip", at=Anchor(body="b", end="end")),),
+    )
+    res = simulate(model, t_end=t_kick + t_measure, dt=dt)
+    sel = res.time > t_kick
+    tt = res.time[sel] - t_kick
+    zz = res["point:tip"][sel, 2]
+
+    def misfit(p: np.ndarray) -> np.ndarray:
+        c, a1, b1, w1, a2, b2, w2 = p
+        return c + a1 * np.sin(w1 * tt) + b1 * np.cos(w1 * tt) + a2 * np.sin(w2 * tt) + b2 * np.cos(w2 * tt) - zz
+
+    fit = least_squares(misfit, [0.0, zz.std(), 0.0, ref[0], zz.std() / 10, 0.0, ref[1]])
+    return float(fit.x[3]), float(ref[0])
+
+
+@case("nonlinear-3d-rotating-beam")
+def rotating_beam_3d() -> list[Check]:
+    """3D engine: flap frequency of a beam spun up to 4 rad/s vs assumed modes with centrifugal stiffening."""
+    w, w_ref = rotating_beam_flap_frequency(4.0, t_measure=4.0)
+    w0 = 1.8751040687**2  # non-rotating clamped-free frequency, rad/s (EI = rhoA = L = 1)
+    return [
+        # 6 linear elements: frequency error ~ +1/(4 n^2) ~ 0.7 % at most (2D eigen analysis:
+        # +0.16 % at n = 8), the time step (omega h = 0.11) adds ~0.1 %, the fit over 3.5 periods (needs >= 3.5 periods: the two-sinusoid fit is
+        # biased by several per cent over 2.5 periods)
+        # ~0.1 % -> 1 %. Without stiffening the frequency would be 3.516 rad/s, 37 % lower.
+        Check(case="nonlinear-3d-rotating-beam", quantity="flap frequency at 4 rad/s [rad/s]", computed=w,
+              reference=w_ref, tolerance=0.01),
+        # the stiffening itself: (omega^2 - omega_0^2) / Omega^2, the Southwell coefficient of the
+        # first flap mode (1.193 by Rayleigh-Ritz); its error is the frequency error amplified by
+        # 2 omega^2 / (omega^2 - omega_0^2) = 3.3 -> tolerance 3.3 %
+        Check(case="nonlinear-3d-rotating-beam", quantity="Southwell coefficient (omega^2 - omega_0^2)/Omega^2",
+              computed=(w**2 - w0**2) / 16.0, reference=(w_ref**2 - w0**2) / 16.0, tolerance=0.033),
+    ]
