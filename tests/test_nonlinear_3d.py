@@ -105,3 +105,43 @@ def test_in_plane_spin_up_in_3d_equals_the_2d_engine():
     assert np.abs(w3 - w2).max() < 1e-5
     assert np.allclose(th, [SpinUp()(t)[0] for t in res.time], atol=1e-8)
     assert np.abs(tip[:, 2]).max() < 1e-12
+
+
+def _chain(dim: int) -> FlexibleSystem:
+    from flexdyn.nonlinear.model import PointMass, StressProbe
+    from flexdyn.nonlinear.signals import Polynomial
+
+    z = (0.0,) if dim == 3 else ()
+    props = BeamProperties(EA=1e7, GAy=1e6, GAz=1e6, EIz=50.0, EIy=50.0, GJ=40.0, rhoA=1.0, rhoIz=1e-5, rhoIy=1e-5,
+                           rhoJ=2e-5)
+    law = Polynomial(coefficients=(0.0, 0.0, 3.0, -2.0), hold_after=1.0)
+    back = Polynomial(coefficients=(0.0, 0.0, -3.0, 2.0), hold_after=1.0)
+    return FlexibleSystem(
+        name="two-link chain", dim=dim, gravity=(0.0, -9.81) + z,  # type: ignore[arg-type]
+        beams=(Beam(name="l1", start=(0, 0) + z, end=(0.5, 0) + z, n_elements=4, properties=props),
+               Beam(name="l2", start=(0.5, 0) + z, end=(1.0, 0) + z, n_elements=4, properties=props)),
+        joints=(Joint(name="j1", kind="revolute", b=Anchor(body="l1", end="start"), drive=PrescribedAngle(signal=law)),
+                Joint(name="j2", kind="revolute", a=Anchor(body="l1", end="end"), b=Anchor(body="l2", end="start"),
+                      drive=PrescribedAngle(signal=back))),
+        point_masses=(PointMass(name="motor", at=Anchor(body="l2", end="start"), mass=0.5),
+                      PointMass(name="tool", at=Anchor(body="l2", end="end"), mass=0.2)),
+        outputs=(PointOutput(name="tip", at=Anchor(body="l2", end="end")),),
+        probes=(StressProbe(name="root", beam="l1", s=0.05),),
+    )
+
+
+def test_planar_two_link_chain_in_3d_equals_the_2d_engine():
+    # joints between bodies (Lagrange multipliers, relative drives) in both engines; the 2D one
+    # uses elimination at the hub and a linear rotation row at the elbow, the 3D one point,
+    # axis and angle rows. Differences: lumped vs consistent rotary inertia (rhoI = 1e-5 kg m,
+    # ~1e-5 of the link inertia) -> torques agree to 0.1 %, tip to 1e-5 m
+    r2 = simulate(_chain(2), t_end=0.6, dt=0.004)
+    r3 = simulate(_chain(3), t_end=0.6, dt=0.004)
+    assert np.abs(r2["point:tip"] - r3["point:tip"][:, :2]).max() < 1e-5
+    assert np.abs(r3["point:tip"][:, 2]).max() < 1e-12
+    for j in ("j1", "j2"):
+        scale = np.abs(r2[f"joint_torque:{j}"]).max()
+        assert np.abs(r2[f"joint_torque:{j}"] - r3[f"joint_torque:{j}"]).max() < 1e-3 * scale
+        assert np.allclose(r2[f"joint_angle:{j}"], r3[f"joint_angle:{j}"], atol=1e-9)
+    sf2, sf3 = r2["section_force:root"], r3["section_force:root"]
+    assert np.allclose(sf2[:, [0, 1, 2]], sf3[:, [0, 1, 5]], rtol=0, atol=1e-3 * np.abs(sf2).max())
