@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from flexdyn.errors import ModelError
@@ -122,6 +122,8 @@ def test_derivatives_match_central_differences(functions, a):
 
     if not np.all(np.isfinite(f0)):
         return
+    # the differences must resolve the function: it may change little over the stencil 2h
+    assume(float(np.max(np.abs(d1))) * 4e-3 < 0.05 and float(np.max(np.abs(d2))) * 4e-3**2 < 0.05)
     # Richardson extrapolation of central differences: truncation error O(h^4); with h = 1e-3
     # the remaining error is dominated by rounding, eps |f| / h^2 ~ 1e-10 |f| for the second
     (a1, a2), (b1, b2) = differences(2e-3), differences(1e-3)

@@ -173,3 +173,12 @@ def test_loader_does_not_mutate_its_input():
     mechanism_from_dict(data)
     assert data == before
     assert math.isclose(mechanism_from_dict(data).characteristic_length(), math.hypot(4.0, 0.9))
+
+
+def test_absurd_section_and_density_are_model_errors():
+    data = boom_dict(None)
+    data["sections"]["box"]["width"] = 5.6e102
+    assert any("overflow" in p or "exceeds" in p for p in _problems(data))
+    data = boom_dict(None)
+    data["materials"]["steel"]["rho"] = 1e300
+    assert any("bodies.arm: derived mass" in p and "exceeds" in p for p in _problems(data))

@@ -89,6 +89,9 @@ def mechanism_from_dict(data: Any, source: str | None = None) -> Mechanism:
         mechanism = _Loader(data, collector).build()
     except RecursionError:
         raise ModelError("model nests too deeply", source) from None
+    except ArithmeticError:
+        problems = [*collector.problems, "a value is so large that computing with it overflows; check the units"]
+        raise ModelError(problems, source) from None
     collector.raise_if_any()
     assert mechanism is not None
     return mechanism
@@ -269,7 +272,11 @@ class _Loader:
             head.unknown_keys()
         self.read_points(root.raw("points"))
         materials = parse_materials(root.raw("materials"), self.c)
-        sections = parse_sections(root.raw("sections"), self.c)
+        try:
+            sections = parse_sections(root.raw("sections"), self.c)
+        except ArithmeticError:  # section formulas overflow on absurd dimensions
+            self.c.add("sections: a dimension is so large that the section properties overflow; check the units")
+            sections = {}
         raw_materials = root.raw("materials") or {}
         raw_sections = root.raw("sections") or {}
         bodies = self.read_bodies(root.raw("bodies"), materials, sections, raw_materials, raw_sections)
@@ -461,7 +468,7 @@ class _Loader:
         if len(self.c.problems) > before or section is None or material is None or n_elements is None:
             return None
         try:
-            return BeamMember(
+            member = BeamMember(
                 name=name,
                 points={n: self.points[n] for n in names},
                 segments=tuple(segments),
@@ -473,6 +480,12 @@ class _Loader:
         except ModelError as exc:
             self.c.extend(exc)
             return None
+        for label, value, unit in (("mass", member.mass, "kg"), ("inertia", member.inertia, "kg m^2")):
+            if not (math.isfinite(value) and value <= MAX_MAGNITUDE):
+                self.c.add(f"bodies.{name}: derived {label} {value:g} {unit} (rho A L) exceeds {MAX_MAGNITUDE:g}; "
+                           "check the section and material units")
+                return None
+        return member
 
     def read_joints(self, value: Any) -> tuple[list[PinJoint], list[SliderJoint]]:
         pins: list[PinJoint] = []
