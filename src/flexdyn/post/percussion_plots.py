@@ -251,6 +251,8 @@ def animate_arm(
     flexible_points: FloatArray | None = None,
     n_frames: int = 40,
     fps: int = 10,
+    dpi: int = 100,
+    flexible_label: str = "flexible arm",
 ) -> Path:
     """Write an animated GIF of the arm (PillowWriter) and return its path.
 
@@ -272,7 +274,7 @@ def animate_arm(
     (trace,) = ax.plot([], [], [], color="tab:blue", lw=0.8, alpha=0.6, label="rigid tip path")
     flex_line = None
     if flexible_points is not None:
-        (flex_line,) = ax.plot([], [], [], "-", color="tab:red", lw=1.2, label="flexible arm")
+        (flex_line,) = ax.plot([], [], [], "-", color="tab:red", lw=1.2, label=flexible_label)
     everything = np.vstack([joint_points.reshape(-1, 3), rim]) * MM
     lo, hi = everything.min(axis=0), everything.max(axis=0)
     span = (hi - lo).max() / 2
@@ -297,6 +299,6 @@ def animate_arm(
         return (arm_line, trace, title)
 
     anim = FuncAnimation(fig, draw, frames=list(idx), blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
+    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=dpi)
     plt.close(fig)
     return path

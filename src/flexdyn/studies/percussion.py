@@ -33,7 +33,7 @@ from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json, a
 from flexdyn.kinematics.serial import forward_kinematics
 from flexdyn.model.fields import TableReader, load_toml
 from flexdyn.model.material import Material
-from flexdyn.model.serial_arm import SerialArm, beam_frame
+from flexdyn.model.serial_arm import PolynomialSignal, SerialArm, beam_frame
 from flexdyn.model.serial_loader import serial_arm_from_dict
 from flexdyn.results import SimulationResult
 from flexdyn.rigid.serial_dynamics import inverse_dynamics_lagrange, inverse_dynamics_rnea
@@ -42,6 +42,8 @@ from flexdyn.studies.steel_pan import PanSetup, parse_pan
 FloatArray = NDArray[np.float64]
 
 STUDY_NAME = "percussion"
+GIF_EXAGGERATION = 10.0
+"""The animation draws the flexible arm's deflection from the rigid one magnified this much."""
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "percussion_arm.toml"
 
 __all__ = [
@@ -225,6 +227,15 @@ def flexible_analysis(
     return simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, rho_inf=settings.rho_inf)
 
 
+def gravity_reference(arm: SerialArm, settings: FlexibleSettings) -> SimulationResult:
+    """The flexible arm held still in its start pose (every joint law zero) under gravity: the
+    sag and ringing that starting from the undeformed pose adds to the flexible result."""
+    from dataclasses import replace
+
+    still = tuple(PolynomialSignal(name=law.name, coefficients=(0.0,), duration=law.duration) for law in arm.joint_laws)
+    return flexible_analysis(replace(arm, joint_laws=still), settings)
+
+
 def start_frequencies(arm: SerialArm, settings: FlexibleSettings, n_modes: int = 6) -> FloatArray:
     """Lowest natural frequencies (Hz) of the flexible arm in its start pose, joints locked."""
     from flexdyn.nonlinear.spatial.simulate3d import natural_frequencies
@@ -282,8 +293,8 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
     out_dir
         Output directory (replaced atomically when everything is written).
     quick
-        Coarser flexible model (1-3 elements per link, larger step) and fewer animation frames,
-        for tests and a first look.
+        Coarse flexible model (1 element per link, 2 ms step) and a short, small animation, for
+        tests and a first look.
     model_path
         Model file; default ``examples/percussion_arm.toml``.
     flexible
@@ -294,8 +305,8 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
     start_clock = _time.perf_counter()
     arm, pan, settings = load_percussion_model(model_path)
     if quick:
-        settings = FlexibleSettings(elements_per_link=tuple(max(1, min(2, n)) for n in settings.elements_per_link),
-                                    time_step=max(settings.time_step, 1e-3), rho_inf=settings.rho_inf)
+        settings = FlexibleSettings(elements_per_link=(1,) * arm.n_joints, time_step=max(settings.time_step, 2e-3),
+                                    rho_inf=settings.rho_inf)
     n_dt = int(round(arm.end_time / settings.time_step))
     time = np.linspace(0.0, n_dt * settings.time_step, n_dt + 1)
     rigid = rigid_analysis(arm, time)
@@ -307,11 +318,13 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
     clearance = pan.clearance(rigid.tip[: k_move + 1])
 
     flex: SimulationResult | None = None
+    flex_still: SimulationResult | None = None
     flex_reason = ""
     freqs: FloatArray | None = None
     if flexible:
         try:
             flex = flexible_analysis(arm, settings)
+            flex_still = gravity_reference(arm, settings)
             freqs = start_frequencies(arm, settings)
         except ImportError as exc:
             flex_reason = f"the nonlinear 3D engine is not available ({exc})"
@@ -362,10 +375,21 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
         summary["first_frequencies_hz_at_start"] = [float(f) for f in (freqs if freqs is not None else [])]
         summary["max_joint_torque_flexible_Nm"] = [float(np.abs(flex[f"joint_torque:{n}"]).max()) for n in names]
         deviation = np.abs(np.linalg.norm(rigid.delta, axis=1) - np.linalg.norm(delta_flex, axis=1))
+        assert flex_still is not None
+        tip_s = np.asarray(flex_still["point:tip"])
+        sag = tip_s - tip_s[0]
+        E_motion = E + sag  # delta_flex ~ motion part + gravity sag of the still arm
+        summary["gravity_only"] = {
+            "what": "flexible arm held still in the start pose, released undeformed under gravity",
+            "max_tip_deflection_mm": float(np.linalg.norm(sag, axis=1).max() * 1e3),
+            "mean_tip_deflection_mm": {"x": float(sag[:, 0].mean() * 1e3), "y": float(sag[:, 1].mean() * 1e3), "z": float(sag[:, 2].mean() * 1e3)},
+            "max_abs_error_after_move_without_gravity_sag_mm": float(np.linalg.norm(E_motion[after], axis=1).max() * 1e3),
+        }
         summary["claim_greatest_deviation_at_minimum_acceleration"] = {
             "deviation": "| |delta_rigid| - |delta_flexible| | (the seed's Fig. 8)",
             **_claim_test(time, deviation, rigid.qdd, arm.move_time),
-            "error_norm": {**_claim_test(time, np.linalg.norm(E, axis=1), rigid.qdd, arm.move_time)},
+            "error_norm": _claim_test(time, np.linalg.norm(E, axis=1), rigid.qdd, arm.move_time),
+            "error_norm_without_gravity_sag": _claim_test(time, np.linalg.norm(E_motion, axis=1), rigid.qdd, arm.move_time),
         }
         summary["flexible"].update({
             "elements_per_link": list(settings.elements_per_link), "time_step_s": settings.time_step,
@@ -390,6 +414,7 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
         flex_points = None
         if flex is not None:
             flex_points = np.stack([np.broadcast_to(np.zeros(3), (len(time), 3))] + [np.asarray(flex[f"point:{link.name}.end"]) for link in arm.links], axis=1)
+            flex_points = rigid.origins + GIF_EXAGGERATION * (flex_points - rigid.origins)
             assert E is not None
             save(pp.plot_error_planes(time, E, note_size=pan.layout.note_size, move_time=arm.move_time), "error_planes.png")
             centre, radial, circ, normal = _note_frame(pan, pan.end_note)
@@ -400,7 +425,8 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
             yield_stress = arm.links[0].material.yield_stress if arm.links[0].material is not None else None
             save(pp.plot_von_mises(time, stresses, move_time=arm.move_time, yield_stress=yield_stress), "von_mises.png")
         pp.animate_arm(work / "arm_motion.gif", time, rigid.origins, note_centres, pan.placement.origin, pan.layout.rim_radius,
-                       flexible_points=flex_points, n_frames=25 if quick else 60)
+                       flexible_points=flex_points, n_frames=12 if quick else 60, dpi=60 if quick else 100,
+                       flexible_label=f"flexible arm (deflection x{GIF_EXAGGERATION:g})")
         header = ["time_s"] + [f"q_{n} [rad]" for n in names] + [f"tau_{n} [N m]" for n in names] + ["tip_x [m]", "tip_y [m]", "tip_z [m]"]
         cols = [time] + [rigid.q[:, j] for j in range(arm.n_joints)] + [rigid.torque[:, j] for j in range(arm.n_joints)] + [rigid.tip[:, k] for k in range(3)]
         if E is not None and delta_flex is not None:
@@ -449,8 +475,17 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
     e = s["max_abs_error_after_move_mm"]
     ratio = s["error_to_note_ratio"]
     c = s["claim_greatest_deviation_at_minimum_acceleration"]
-    verdict = "does not spoil" if ratio < 0.1 else ("may spoil" if ratio < 0.5 else "spoils")
+    half = s["note_size_mm"] / 2
+    if ratio < 0.1:
+        verdict = "does not spoil the strike: the error is negligible against the note"
+    elif e["total"] < half:
+        verdict = (f"does not spoil the strike, but the error is not negligible: the tip stays within {e['total']:.1f} mm of "
+                   f"the note centre, {e['total'] / half * 100:.0f} % of the note's half-width of {half:.1f} mm")
+    else:
+        verdict = f"spoils the strike: the tip can leave the note (half-width {half:.1f} mm)"
     f = s["flexible"]
+    g = s["gravity_only"]
+    cm = c["error_norm_without_gravity_sag"]
     lines += [
         f"Nonlinear 3D engine: geometrically exact beams, {f['elements_per_link']} elements per link, step "
         f"{f['time_step_s'] * 1e3:g} ms, generalized-alpha rho_inf = {f['rho_inf']:g}; {f['steps']} steps. Joint-angle "
@@ -461,11 +496,18 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
         f"total {e['total']:.3f} mm, i.e. {ratio * 100:.2f} % of the {s['note_size_mm']:.0f} mm note.",
         f"- Peak von Mises stress per link: {_fmt(s['max_von_mises_MPa_by_link'])} MPa "
         f"(yield of the chosen 6061-T6: 276 MPa).",
+        f"- Peak joint torques of the flexible model's drives: {_fmt(s['max_joint_torque_flexible_Nm'])} N m "
+        "(the rigid ones above plus the elastic vibration the drives hold back).",
+        f"- Gravity alone (arm held still, released undeformed as both runs are): the tip sags and rings with up to "
+        f"{g['max_tip_deflection_mm']:.2f} mm (mean z {g['mean_tip_deflection_mm']['z']:.2f} mm). Removing that part, the "
+        f"error after the move is at most {g['max_abs_error_after_move_without_gravity_sag_mm']:.2f} mm.",
         "",
         "## Answer to the seed's question",
         "",
-        f"With these links the flexibility **{verdict}** the strike: the largest positioning error after the move is "
-        f"{e['total']:.2f} mm against a {s['note_size_mm']:.0f} mm note (ratio {ratio:.3f}).",
+        f"With these links the flexibility **{verdict}**. The largest positioning error after the move is "
+        f"{e['total']:.2f} mm against a {s['note_size_mm']:.0f} mm note (ratio {ratio:.3f}); the seed, with its own (unknown) "
+        "link sections, called the error negligible. The error grows like 1/E I of the links (see the "
+        "percussion-rigid-limit validation case), so stiffer sections of the same mass shrink it.",
         "",
         "## The seed's claim: \"the greatest deviation occurs when joint accelerations are at their minimum\"",
         "",
@@ -477,6 +519,11 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
         f"t = {c['t_max_deviation_during_move_s']:.4f} s (acceleration norm {c['joint_acceleration_norm_there_during_move_rad_s2']:.1f} rad/s^2); "
         f"at the instant of minimum acceleration the deviation is {c['deviation_at_min_acceleration_mm']:.3f} mm.",
         "",
+        f"The same test on the motion-induced error (|E| with the gravity sag of the still arm removed): maximum "
+        f"{cm['max_deviation_mm']:.3f} mm at t = {cm['t_max_deviation_s']:.4f} s (acceleration norm "
+        f"{cm['joint_acceleration_norm_there_rad_s2']:.1f} rad/s^2); during the move maximum {cm['max_deviation_during_move_mm']:.3f} mm at "
+        f"t = {cm['t_max_deviation_during_move_s']:.4f} s; at the minimum-acceleration instant {cm['deviation_at_min_acceleration_mm']:.3f} mm.",
+        "",
         _claim_verdict(c),
         "",
         f"Runtime of the study: {s.get('runtime_s', float('nan')):.1f} s.",
@@ -486,14 +533,25 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
 
 
 def _claim_verdict(c: dict[str, Any]) -> str:
-    near_min = abs(c["t_max_deviation_during_move_s"] - c["t_min_joint_acceleration_during_move_s"]) < 0.02
-    after = c["t_max_deviation_s"] > 0.238
-    parts = []
-    if near_min:
-        parts.append("During the move the deviation does peak near the instant of minimum joint acceleration: the claim holds for the move.")
+    """Verdict on the seed's claim from the Fig. 8 deviation and the motion-induced error."""
+    def holds(d: dict[str, Any]) -> bool:
+        # the peak during the move lies within 20 ms of the minimum-acceleration instant, or the
+        # deviation there is at least 90 % of that peak
+        near = abs(d["t_max_deviation_during_move_s"] - d["t_min_joint_acceleration_during_move_s"]) < 0.02
+        return near or d["deviation_at_min_acceleration_mm"] >= 0.9 * d["max_deviation_during_move_mm"]
+
+    fig8, motion = holds(c), holds(c["error_norm_without_gravity_sag"])
+    if fig8 and motion:
+        head = "**The claim holds** for this arm: the deviation peaks when the joint accelerations are smallest."
+    elif not fig8 and not motion:
+        head = ("**The claim does not hold** for this arm: during the move the deviation peaks where the joint "
+                "accelerations are large (the start of the move), not at their minimum in mid-move; both with and "
+                "without the gravity sag.")
     else:
-        parts.append("During the move the deviation does not peak at the instant of minimum joint acceleration: the claim does not hold for the move.")
-    if after:
-        parts.append("Over the whole run the largest deviation comes after the joints stop (accelerations zero, but the stop is an acceleration jump): "
-                     "it is the response to the jump, not to low acceleration as such.")
-    return " ".join(parts)
+        head = ("**The claim holds only in part**: " + ("the Fig. 8 deviation" if fig8 else "the motion-induced error")
+                + " peaks near minimum acceleration, the other does not.")
+    tail = ""
+    if c["t_max_deviation_s"] > 0.238:
+        tail = (" Over the whole run the largest deviation comes after the joints stop, where the accelerations are "
+                "zero but have just jumped: it is the response to that jump.")
+    return head + tail

@@ -120,3 +120,33 @@ def serial_rnea_vs_lagrange() -> list[Check]:
         Check(case="serial-rnea-vs-lagrange", quantity=f"max |tau_RNEA(qd=qdd=0) - dV/dq| (N m), scale m g L = {g_scale:.3g}",
               computed=float(np.abs(tau_static - dV).max()), reference=0.0, tolerance=g_tol / g_scale, scale=g_scale),
     ]
+
+
+@case("percussion-rigid-limit")
+def percussion_rigid_limit() -> list[Check]:
+    """The flexible percussion arm (nonlinear 3D engine) approaches the rigid one as its links
+    stiffen: Young's modulus x100 and x1000, first 0.06 s of the move, 1 element per link.
+
+    The elastic tip deviation is a response to inertial and gravity loads through a compliance
+    proportional to 1/E (the frequencies grow like sqrt(E), well above the loading, so the response
+    is quasi-static), hence ``log(err)`` against ``log(scale)`` has slope -1 (within +-0.1, the
+    tolerance the style guide sets for fitted orders). The deviation at x1000 must also be below
+    1e-3 of the 75 mm note (the 1/E law from ~10 mm at x1 predicts ~10 um).
+    """
+    from flexdyn.studies.percussion import FlexibleSettings, flexible_analysis, load_percussion_model, rigid_analysis
+
+    arm, _, _ = load_percussion_model()
+    settings = FlexibleSettings(elements_per_link=(1,) * arm.n_joints, time_step=1e-3, rho_inf=0.9)
+    errors = []
+    scales = (1e2, 1e3)
+    for scale in scales:
+        res = flexible_analysis(arm, settings, t_end=0.06, stiffness_scale=scale)
+        rigid = rigid_analysis(arm, res.time)
+        errors.append(float(np.abs(np.asarray(res["point:tip"]) - rigid.tip).max()))
+    slope = math.log(errors[1] / errors[0]) / math.log(scales[1] / scales[0])
+    return [
+        Check(case="percussion-rigid-limit", quantity="slope of log(max tip deviation) vs log(E scale), E x100..x1000",
+              computed=slope, reference=-1.0, tolerance=0.1),
+        Check(case="percussion-rigid-limit", quantity="max tip deviation at E x1000 (m), scale note 0.075 m",
+              computed=errors[1], reference=0.0, tolerance=1e-3, scale=0.075),
+    ]

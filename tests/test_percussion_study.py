@@ -1,0 +1,77 @@
+"""The percussion study end to end (quick resolution) and its flexible model's construction."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexdyn.cli.main import main
+from flexdyn.errors import ModelError
+from flexdyn.kinematics.serial import forward_kinematics
+from flexdyn.studies.percussion import FlexibleSettings, build_flexible_model, load_percussion_model
+
+ISSUE_KEYS = ("move_time_s", "end_time_s", "max_abs_error_after_move_mm", "note_size_mm", "error_to_note_ratio",
+              "max_joint_torque_Nm", "max_von_mises_MPa_by_link", "first_frequencies_hz_at_start", "runtime_s")
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("percussion") / "out"
+    assert main(["study", "percussion", "--out", str(out), "--quick"]) == 0
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_study_writes_every_output(study: tuple[Path, dict]) -> None:
+    out, summary = study
+    for name in ("tip_displacement.png", "joint_torques.png", "pan_layout.png", "error_planes.png",
+                 "error_locus_on_note.png", "von_mises.png", "arm_motion.gif", "summary.json", "report.md", "time_histories.csv"):
+        assert (out / name).stat().st_size > 0, name
+    from PIL import Image
+
+    with Image.open(out / "arm_motion.gif") as gif:
+        assert gif.n_frames >= 10
+    report = (out / "report.md").read_text()
+    assert "the greatest deviation occurs when joint accelerations are at their minimum" in report
+
+
+def test_summary_has_the_issue_keys_and_consistent_numbers(study: tuple[Path, dict]) -> None:
+    _, s = study
+    for key in ISSUE_KEYS:
+        assert s[key] is not None, key
+    assert s["move_time_s"] == 0.238 and s["end_time_s"] == 0.4 and s["note_size_mm"] == 75
+    e = s["max_abs_error_after_move_mm"]
+    assert set(e) == {"x", "y", "z", "total"}
+    assert max(e["x"], e["y"], e["z"]) <= e["total"] <= (e["x"] ** 2 + e["y"] ** 2 + e["z"] ** 2) ** 0.5 + 1e-12
+    assert s["error_to_note_ratio"] == pytest.approx(e["total"] / 75)
+    assert len(s["max_joint_torque_Nm"]) == 4 and len(s["max_von_mises_MPa_by_link"]) == 4
+    assert all(f > 0 for f in s["first_frequencies_hz_at_start"])
+    # the flexible drives follow the joint laws (prescribed angles): tracking to solver tolerance
+    assert s["flexible"]["max_joint_angle_tracking_error_rad"] < 1e-8
+    assert s["rigid"]["tip_move_distance_mm"] == pytest.approx(430.0, abs=0.5)
+    assert s["rigid"]["max_abs_torque_difference_RNEA_vs_Lagrange_Nm"] < 1e-6
+
+
+def test_flexible_chain_matches_the_rigid_start_pose_and_masses() -> None:
+    arm, _, settings = load_percussion_model()
+    model = build_flexible_model(arm, settings)
+    frames = forward_kinematics(arm.dh, np.zeros(4))
+    for i, beam in enumerate(model.beams):
+        np.testing.assert_allclose(beam.start, frames[i, :3, 3], atol=1e-15)
+        np.testing.assert_allclose(beam.end, frames[i + 1, :3, 3], atol=1e-15)
+    lumped = sum(m.mass for m in model.point_masses)
+    beams = sum(link.beam_mass for link in arm.links)
+    assert lumped + beams == pytest.approx(arm.link_masses().sum(), rel=1e-12)
+    for joint, i in zip(model.joints, range(4)):
+        np.testing.assert_allclose(np.asarray(joint.axis) / np.linalg.norm(joint.axis), frames[i, :3, 2], atol=1e-15)
+
+
+def test_flexible_chain_rejects_a_rigid_link() -> None:
+    from dataclasses import replace
+
+    arm, _, settings = load_percussion_model()
+    stiff = replace(arm, links=(replace(arm.links[0], flexible=False), *arm.links[1:]))
+    with pytest.raises(ModelError, match="needs every link flexible"):
+        build_flexible_model(stiff, FlexibleSettings(elements_per_link=(1, 1, 1, 1)))
