@@ -182,3 +182,17 @@ def test_absurd_section_and_density_are_model_errors():
     data = boom_dict(None)
     data["materials"]["steel"]["rho"] = 1e300
     assert any("bodies.arm: derived mass" in p and "exceeds" in p for p in _problems(data))
+
+
+def test_unused_signals_are_checked_for_any_use():
+    data = fourbar_dict()
+    data["signals"] = {"spare_angle": {"kind": "linear", "start": "60 deg", "rate": "10 deg/s"}}
+    mechanism_from_dict(data)  # an angle signal nobody uses is fine
+    data["signals"]["broken"] = {"kind": "sine_ramp", "start": 1.0, "delta": 1.0, "duration": -1.0}
+    assert any("signals.broken.duration = -1 s must be positive" in p for p in _problems(data))
+
+
+def test_pin_reference_must_not_sit_on_the_pin():
+    data = fourbar_dict()
+    data["points"]["B"] = [0.0, 0.0]
+    assert any("reference point 'B' lies on the pin point 'A'" in p for p in _problems(data))

@@ -579,6 +579,13 @@ def validate_topology(mech: Mechanism) -> list[str]:
             on(pin.body, pin.reference, f"pin '{pin.name}' reference")
             if pin.reference == pin.point:
                 problems.append(f"pin '{pin.name}': reference point must differ from the pin point '{pin.point}'")
+            elif pin.reference in mech.points and pin.point in mech.points and math.dist(
+                mech.points[pin.reference], mech.points[pin.point]
+            ) == 0.0:
+                problems.append(
+                    f"pin '{pin.name}': reference point '{pin.reference}' lies on the pin point '{pin.point}'; "
+                    "the joint angle needs a line of non-zero length"
+                )
     for slider in mech.sliders:
         unique(slider.name, "slider")
         on(slider.body, slider.point, f"slider '{slider.name}'")

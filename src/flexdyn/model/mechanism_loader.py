@@ -51,8 +51,6 @@ from flexdyn.model.signals import (
 __all__ = ["load_mechanism", "mechanism_from_dict", "parse_signal", "SIGNAL_KINDS"]
 
 SIGNAL_KINDS = ("constant", "linear", "cubic", "sine_ramp", "table", "expression")
-TOP_LEVEL = ("mechanism", "points", "materials", "sections", "bodies", "joints", "cylinders", "payloads", "forces",
-             "signals", "cases")
 HYDRAULIC_KEYS = ("bore", "rod", "stroke", "min_length", "dead_volume_cap", "dead_volume_rod", "hose_volume_cap",
                   "hose_volume_rod", "bulk_modulus", "model")
 MAX_OBJECTS = 5000  # per kind (points, bodies, joints, ...)
@@ -289,8 +287,14 @@ class _Loader:
         root.unknown_keys()
         for signal_name, table in self.signal_tables.items():
             if not any(key[0] == signal_name for key in self.signal_cache):
-                # an unused signal is still checked, as a length signal
-                parse_signal(table, f"signals.{signal_name}", "length", self.c, signal_name)
+                # an unused signal is still checked: it must make sense for at least one use
+                attempts = []
+                for use in SIGNAL_DIMENSIONS:
+                    trial = ProblemCollector()
+                    parse_signal(table, f"signals.{signal_name}", use, trial, signal_name)
+                    attempts.append(trial.problems)
+                if all(attempts):
+                    self.c.problems.extend(attempts[0])
         if self.c.problems:
             return None
         try:
