@@ -1,0 +1,407 @@
+"""Model files for the nonlinear engine: a `FlexibleSystem` in TOML.
+
+Example (``examples/single_link.toml``)::
+
+    [system]
+    name = "single flexible link"
+    dim = 2                      # 2 or 3
+    gravity = [0, 0]             # m/s^2 (any acceleration unit)
+    rayleigh_beta = 0            # s, strain-rate damping (optional); rayleigh_alpha 1/s
+
+    [materials.steel]            # as everywhere (flexdyn.model.library)
+    E = "200 GPa"
+    nu = 0.3
+    rho = "7850 kg/m^3"
+
+    [sections.tube]
+    type = "hollow_circle"
+    outer_radius = "16.7 mm"
+    inner_radius = "13.3 mm"
+
+    [beams.link]
+    start = [0, 0]
+    end = ["661 mm", 0]
+    section = "tube"             # or a [beams.link.properties] table: EA, GAy, GAz, EIy, EIz,
+    material = "steel"           #   GJ, rhoA, rhoIy, rhoIz, rhoJ (SI numbers or quantities)
+    n_elements = 16
+    # y_axis = [0, 0, 1]         # 3D: orientation of the section's local y
+
+    [bodies.hub]                 # rigid body: mass, inertia (2D: about z; 3D: [Ixx, Iyy, Izz]),
+    # mass = "2 kg"              #   position (centre of mass), angle (2D)
+
+    [point_masses.payload]
+    at = "link.end"              # anchors: "BEAM.start", "BEAM.end", "BODY", or
+    mass = "0.25 kg"             #   { body = "hub", offset = ["10 mm", 0] }
+
+    [joints.hub]
+    kind = "revolute"            # or "clamp"
+    b = "link.start"
+    a = "ground"                 # default
+    # axis = [0, 0, 1]           # 3D
+    drive = { type = "torque", signal = { kind = "sine", amplitude = 100, omega = 30 } }
+    # drive = { type = "angle", signal = { kind = "cubic", coefficients = [0, 0, 3, -2] } }
+
+    [loads.push]                 # dead load at an anchor, optional scale signal
+    # at = "link.end", force = [0, "-10 N"], moment = 0, scale = { kind = "constant", value = 1 }
+
+    [outputs.tip]
+    at = "link.end"
+
+    [probes.x0p33]
+    beam = "link"
+    s = "0.33 m"
+
+    [simulation]                 # default case; [cases.NAME] tables with the same keys add cases
+    t_end = "0.4 s"
+    dt = "0.1 ms"
+    rho_inf = 0.9
+
+Signals: the kinds of `flexdyn.model.mechanism_loader.parse_signal` (``constant``, ``linear``,
+``cubic``, ``sine_ramp``, ``table``, ``expression``) plus ``sine`` (``amplitude``, ``omega``
+rad/s, ``phase``, ``offset``), ``polynomial`` (``coefficients`` [c0, c1, ...] in SI,
+``hold_after`` s) and ``spin_up`` (``omega_final`` rad/s, ``ramp_time`` s). Angle signals are in
+rad (angle units accepted); torque signals are SI numbers in N m; load scales are numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from flexdyn.errors import ModelError, ProblemCollector
+from flexdyn.model.fields import TableReader, describe, load_toml
+from flexdyn.model.library import parse_materials, parse_sections
+from flexdyn.nonlinear.model import (
+    Anchor, AppliedTorque, Beam, BeamProperties, FlexibleSystem, Joint, PointLoad, PointMass, PointOutput,
+    PrescribedAngle, RigidBody, StressProbe,
+)
+from flexdyn.nonlinear.signals import Constant, Polynomial, Signal, Sine, SpinUp
+from flexdyn.results import SimulationResult
+
+__all__ = ["SimulationSettings", "load_flexible_system", "run_nonlinear_model", "is_flexible_system_file"]
+
+_TOP = ("system", "materials", "sections", "beams", "bodies", "point_masses", "joints", "loads", "outputs",
+        "probes", "simulation", "cases")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SimulationSettings:
+    """One case: end time and step (s), spectral radius, output decimation."""
+
+    name: str
+    t_end: float
+    dt: float
+    rho_inf: float = 0.9
+    output_every: int = 1
+
+
+class _Adapter(Signal):
+    """A `flexdyn.model.signals.Signal` seen as a nonlinear-engine signal."""
+
+    __slots__ = ("inner",)
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        v, d, dd = self.inner.evaluate(t)
+        return (float(v[0]), float(d[0]), float(dd[0]))
+
+
+def is_flexible_system_file(path: str | Path) -> bool:
+    """True if the TOML file has a ``[system]`` table with ``dim`` (a nonlinear model file)."""
+    data = load_toml(path)
+    system = data.get("system")
+    return isinstance(system, dict) and "dim" in system
+
+
+def _signal(value: Any, field: str, use: str, pc: ProblemCollector) -> Signal | None:
+    if not isinstance(value, dict):
+        pc.add(f"{field} = {describe(value)}: expected a signal table such as {{ kind = \"sine\", amplitude = 1, omega = 2 }}")
+        return None
+    kind = value.get("kind")
+    before = len(pc.problems)
+    r = TableReader(value, field, pc)
+    value_dim = {"angle": "angle", "torque": "dimensionless", "scale": "dimensionless"}[use]
+    if kind == "sine":
+        r.string("kind")
+        amp = r.quantity("amplitude", value_dim)
+        om = r.quantity("omega", "angular_velocity")
+        ph = r.quantity("phase", "angle", default=0.0)
+        off = r.quantity("offset", value_dim, default=0.0)
+        r.unknown_keys()
+        return Sine(amplitude=amp, omega=om, phase=ph, offset=off) if len(pc.problems) == before else None
+    if kind == "polynomial":
+        r.string("kind")
+        raw = r.raw("coefficients")
+        hold = r.optional_quantity("hold_after", "time", nonnegative=True)
+        r.unknown_keys()
+        if not (isinstance(raw, list) and raw and all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in raw)):
+            pc.add(f"{field}.coefficients = {describe(raw)}: expected a list of numbers [c0, c1, ...] in SI units")
+            return None
+        return Polynomial(coefficients=tuple(float(c) for c in raw), hold_after=hold) if len(pc.problems) == before else None
+    if kind == "spin_up":
+        r.string("kind")
+        w = r.quantity("omega_final", "angular_velocity")
+        T = r.quantity("ramp_time", "time", positive=True)
+        r.unknown_keys()
+        return SpinUp(omega_final=w, ramp_time=T) if len(pc.problems) == before else None
+    from flexdyn.model.mechanism_loader import parse_signal
+
+    inner = parse_signal(value, field, "angle" if use == "angle" else "dimensionless", pc)
+    return _Adapter(inner) if inner is not None else None
+
+
+def _anchor(value: Any, field: str, pc: ProblemCollector) -> Anchor | None:
+    try:
+        if isinstance(value, str):
+            if value.endswith(".start") or value.endswith(".end"):
+                body, end = value.rsplit(".", 1)
+                return Anchor(body=body, end=end)  # type: ignore[arg-type]
+            return Anchor(body=value)
+        if isinstance(value, dict):
+            r = TableReader(value, field, pc)
+            body_name = r.string("body")
+            off = r.vector("offset", "length", required=False)
+            end_name = r.string("end", ("start", "end"), default=None) if r.has("end") else None
+            r.unknown_keys()
+            if body_name is None:
+                return None
+            return Anchor(body=body_name, end=end_name, offset=tuple(off) if off else ())  # type: ignore[arg-type]
+    except ModelError as exc:
+        pc.extend(exc)
+        return None
+    pc.add(f"{field} = {describe(value)}: expected \"BEAM.start\", \"BEAM.end\", \"BODY\" or {{ body = ..., offset = [...] }}")
+    return None
+
+
+def _tables(data: dict[str, Any], key: str, pc: ProblemCollector) -> dict[str, Any]:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        pc.add(f"{key}: expected tables [{key}.NAME], got {describe(value)}")
+        return {}
+    return value
+
+
+def _settings(table: Any, name: str, field: str, pc: ProblemCollector) -> SimulationSettings | None:
+    r = TableReader(table, field, pc)
+    before = len(pc.problems)
+    t_end = r.quantity("t_end", "time", positive=True)
+    dt = r.quantity("dt", "time", positive=True)
+    rho = r.number("rho_inf", default=0.9)
+    every = r.integer("output_every", default=1)
+    r.unknown_keys()
+    if len(pc.problems) != before:
+        return None
+    if rho is None or not (0.0 <= rho <= 1.0):
+        pc.add(f"{field}.rho_inf = {rho!r} must lie in [0, 1]")
+        return None
+    return SimulationSettings(name=name, t_end=t_end, dt=dt, rho_inf=float(rho), output_every=int(every or 1))
+
+
+def load_flexible_system(path: str | Path) -> tuple[FlexibleSystem, dict[str, SimulationSettings]]:
+    """Read a nonlinear model file: the system and its cases (``"default"`` from ``[simulation]``).
+
+    Raises
+    ------
+    ModelError
+        Listing every problem of the file, each with its dotted field path.
+    """
+    src = str(path)
+    data = load_toml(path)
+    pc = ProblemCollector(source=src)
+    for key in data:
+        if key not in _TOP:
+            pc.add(f"{key}: unknown top-level table; known: {', '.join(_TOP)}")
+    sysr = TableReader(data.get("system", {}), "system", pc)
+    name = sysr.string("name", default=Path(src).stem) or Path(src).stem
+    dim = sysr.integer("dim")
+    if dim not in (2, 3):
+        pc.add(f"system.dim = {dim!r} must be 2 or 3")
+        pc.raise_if_any()
+    assert dim is not None
+    gravity = sysr.vector("gravity", "acceleration", (dim,), required=False) or [0.0] * dim
+    alpha = sysr.quantity("rayleigh_alpha", "frequency", default=0.0, nonnegative=True)
+    beta = sysr.quantity("rayleigh_beta", "time", default=0.0, nonnegative=True)
+    sysr.unknown_keys()
+    materials = parse_materials(data.get("materials", {}), pc)
+    sections = parse_sections(data.get("sections", {}), pc)
+
+    beams = []
+    for bname, table in _tables(data, "beams", pc).items():
+        f = f"beams.{bname}"
+        r = TableReader(table, f, pc)
+        start = r.vector("start", "length", (dim,))
+        end = r.vector("end", "length", (dim,))
+        n_el = r.integer("n_elements", default=8)
+        sec_name = r.string("section", default=None) if r.has("section") else None
+        mat_name = r.string("material", default=None) if r.has("material") else None
+        y_axis = r.vector("y_axis", "dimensionless", (3,), required=False)
+        props = None
+        if r.has("properties"):
+            pr = TableReader(r.raw("properties"), f + ".properties", pc)
+            vals = {k: pr.quantity(k, d, default=0.0 if k not in ("EA", "GAy", "EIz", "rhoA") else None)
+                    for k, d in (("EA", "force"), ("GAy", "force"), ("GAz", "force"), ("EIz", "dimensionless"),
+                                 ("EIy", "dimensionless"), ("GJ", "dimensionless"), ("rhoA", "linear_density"),
+                                 ("rhoIz", "dimensionless"), ("rhoIy", "dimensionless"), ("rhoJ", "dimensionless"))}
+            pr.unknown_keys()
+            try:
+                props = BeamProperties(**vals)
+            except ModelError as exc:
+                pc.extend(ModelError([f"{f}.properties: {p}" for p in exc.problems]))
+        section = sections.get(sec_name) if sec_name else None
+        material = materials.get(mat_name) if mat_name else None
+        if sec_name and section is None:
+            pc.add(f"{f}.section = {sec_name!r} is not a section of this file; have: {', '.join(sections) or 'none'}")
+        if mat_name and material is None:
+            pc.add(f"{f}.material = {mat_name!r} is not a material of this file; have: {', '.join(materials) or 'none'}")
+        r.unknown_keys()
+        if start is None or end is None or n_el is None:
+            continue
+        try:
+            beams.append(Beam(name=bname, start=tuple(start), end=tuple(end), n_elements=int(n_el), properties=props,
+                              section=section, material=material, y_axis=tuple(y_axis) if y_axis else None))
+        except ModelError as exc:
+            pc.extend(exc)
+
+    bodies = []
+    for bname, table in _tables(data, "bodies", pc).items():
+        f = f"bodies.{bname}"
+        r = TableReader(table, f, pc)
+        mass = r.quantity("mass", "mass", positive=True)
+        if dim == 2:
+            inertia: Any = r.quantity("inertia", "mass_inertia", nonnegative=True)
+        else:
+            inertia = r.vector("inertia", "mass_inertia", (3,))
+        pos = r.vector("position", "length", (dim,))
+        angle = r.quantity("angle", "angle", default=0.0)
+        r.unknown_keys()
+        if pos is None or inertia is None or math.isnan(mass):
+            continue
+        try:
+            bodies.append(RigidBody(name=bname, mass=mass, inertia=tuple(inertia) if dim == 3 else inertia,
+                                    position=tuple(pos), angle=angle))
+        except ModelError as exc:
+            pc.extend(exc)
+
+    masses = []
+    for mname, table in _tables(data, "point_masses", pc).items():
+        f = f"point_masses.{mname}"
+        r = TableReader(table, f, pc)
+        at = _anchor(r.raw("at"), f + ".at", pc)
+        m = r.quantity("mass", "mass", nonnegative=True)
+        J = r.quantity("inertia", "mass_inertia", default=0.0, nonnegative=True)
+        r.unknown_keys()
+        if at is not None and not math.isnan(m):
+            masses.append(PointMass(name=mname, at=at, mass=m, inertia=J))
+
+    joints = []
+    for jname, table in _tables(data, "joints", pc).items():
+        f = f"joints.{jname}"
+        r = TableReader(table, f, pc)
+        kind = r.string("kind", ("revolute", "clamp"))
+        b = _anchor(r.raw("b"), f + ".b", pc)
+        a_raw = r.raw("a")
+        a = None if a_raw in (None, "ground") else _anchor(a_raw, f + ".a", pc)
+        axis = r.vector("axis", "dimensionless", (3,), required=False) or [0.0, 0.0, 1.0]
+        drive = None
+        if r.has("drive"):
+            d = r.raw("drive")
+            dr = TableReader(d, f + ".drive", pc)
+            dtype = dr.string("type", ("angle", "torque"))
+            sig = _signal(dr.raw("signal"), f + ".drive.signal", "angle" if dtype == "angle" else "torque", pc)
+            dr.unknown_keys()
+            if sig is not None:
+                drive = PrescribedAngle(signal=sig) if dtype == "angle" else AppliedTorque(signal=sig)
+        r.unknown_keys()
+        if kind is None or b is None:
+            continue
+        try:
+            joints.append(Joint(name=jname, kind=kind, b=b, a=a, drive=drive, axis=(axis[0], axis[1], axis[2])))  # type: ignore[arg-type]
+        except ModelError as exc:
+            pc.extend(exc)
+
+    loads = []
+    for lname, table in _tables(data, "loads", pc).items():
+        f = f"loads.{lname}"
+        r = TableReader(table, f, pc)
+        at = _anchor(r.raw("at"), f + ".at", pc)
+        force = r.vector("force", "force", (dim,))
+        if dim == 2:
+            moment: Any = r.quantity("moment", "torque", default=0.0)
+        else:
+            mv = r.vector("moment", "torque", (3,), required=False)
+            moment = tuple(mv) if mv else (0.0, 0.0, 0.0)
+        scale = _signal(r.raw("scale"), f + ".scale", "scale", pc) if r.has("scale") else None
+        r.unknown_keys()
+        if at is not None and force is not None:
+            loads.append(PointLoad(name=lname, at=at, force=tuple(force), moment=moment, scale=scale))
+
+    outputs = []
+    for oname, table in _tables(data, "outputs", pc).items():
+        r = TableReader(table, f"outputs.{oname}", pc)
+        at = _anchor(r.raw("at"), f"outputs.{oname}.at", pc)
+        r.unknown_keys()
+        if at is not None:
+            outputs.append(PointOutput(name=oname, at=at))
+
+    probes = []
+    for pname, table in _tables(data, "probes", pc).items():
+        r = TableReader(table, f"probes.{pname}", pc)
+        beam = r.string("beam")
+        s = r.quantity("s", "length", nonnegative=True)
+        r.unknown_keys()
+        if beam is not None and not math.isnan(s):
+            probes.append(StressProbe(name=pname, beam=beam, s=s))
+
+    cases: dict[str, SimulationSettings] = {}
+    if "simulation" in data:
+        st = _settings(data["simulation"], "default", "simulation", pc)
+        if st is not None:
+            cases["default"] = st
+    for cname, table in _tables(data, "cases", pc).items():
+        st = _settings(table, cname, f"cases.{cname}", pc)
+        if st is not None:
+            cases[cname] = st
+    pc.raise_if_any()
+    try:
+        system = FlexibleSystem(
+            name=name, dim=dim, beams=tuple(beams),  # type: ignore[arg-type] bodies=tuple(bodies), point_masses=tuple(masses), joints=tuple(joints),
+            loads=tuple(loads), outputs=tuple(outputs), probes=tuple(probes), gravity=tuple(gravity),
+            rayleigh_alpha=alpha, rayleigh_beta=beta,
+        )
+    except ModelError as exc:
+        raise ModelError(exc.problems, source=src) from None
+    if not cases:
+        raise ModelError("no [simulation] table and no [cases.NAME]: give t_end and dt", source=src)
+    return system, cases
+
+
+def run_nonlinear_model(path: str | Path, case: str | None = None, args: argparse.Namespace | None = None
+                        ) -> SimulationResult:
+    """Load a nonlinear model file and simulate one case (the CLI's ``--method nonlinear`` hook).
+
+    ``case`` selects a ``[cases.NAME]`` (default: ``[simulation]``, or the only case). From
+    ``args`` only ``dt`` and ``rho_inf`` attributes are used, when present and not None, to
+    override the file.
+    """
+    system, cases = load_flexible_system(path)
+    if case is None:
+        chosen = cases.get("default") or (next(iter(cases.values())) if len(cases) == 1 else None)
+        if chosen is None:
+            raise ModelError(f"several cases ({', '.join(cases)}): choose one with --case", source=str(path))
+    elif case in cases:
+        chosen = cases[case]
+    else:
+        raise ModelError(f"no case '{case}'; have: {', '.join(cases)}", source=str(path))
+    dt = getattr(args, "dt", None) if args is not None else None
+    rho = getattr(args, "rho_inf", None) if args is not None else None
+    from flexdyn.nonlinear.simulate import simulate
+
+    result = simulate(system, t_end=chosen.t_end, dt=float(dt) if dt else chosen.dt,
+                      rho_inf=float(rho) if rho is not None else chosen.rho_inf, output_every=chosen.output_every)
+    result.meta.update({"case": chosen.name, "model_file": str(path)})
+    return result
