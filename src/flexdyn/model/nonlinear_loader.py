@@ -369,7 +369,8 @@ def load_flexible_system(path: str | Path) -> tuple[FlexibleSystem, dict[str, Si
     pc.raise_if_any()
     try:
         system = FlexibleSystem(
-            name=name, dim=dim, beams=tuple(beams),  # type: ignore[arg-type] bodies=tuple(bodies), point_masses=tuple(masses), joints=tuple(joints),
+            name=name, dim=2 if dim == 2 else 3, beams=tuple(beams), bodies=tuple(bodies), point_masses=tuple(masses),
+            joints=tuple(joints),
             loads=tuple(loads), outputs=tuple(outputs), probes=tuple(probes), gravity=tuple(gravity),
             rayleigh_alpha=alpha, rayleigh_beta=beta,
         )
