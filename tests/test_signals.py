@@ -106,3 +106,8 @@ def test_check_finite_names_the_time():
     signal = ExpressionSignal(name="bad", expression=Expression(text="log(t - 1)"))
     with pytest.raises(ModelError, match=r"signal 'bad' has a non-finite value at t = 0 s"):
         check_finite(signal, np.linspace(0, 2, 5), "cases.x.drive.c1")
+
+
+def test_overflowing_cubic_table_is_a_model_error():
+    with pytest.raises(ModelError, match="cubic spline through these points overflows"):
+        TableSignal(name="t", times=(0.0, 0.2, 1.2e307), values=(0.0, 1.0, 0.3), interpolation="cubic")

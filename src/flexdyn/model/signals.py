@@ -189,7 +189,16 @@ class TableSignal(Signal):
         if self.interpolation == "cubic":
             from scipy.interpolate import CubicSpline
 
-            spline = CubicSpline(np.asarray(self.times), np.asarray(self.values), bc_type="clamped")
+            try:
+                with np.errstate(all="ignore"):
+                    spline = CubicSpline(np.asarray(self.times), np.asarray(self.values), bc_type="clamped")
+            except ValueError:
+                spline = None
+            if spline is None or not np.all(np.isfinite(spline.c)):
+                raise ModelError(
+                    f"signal '{self.name}': the cubic spline through these points overflows; check the units of "
+                    "times and values"
+                )
             object.__setattr__(self, "_spline", spline)
 
     def evaluate(self, t: FloatArray | float) -> Jet:
