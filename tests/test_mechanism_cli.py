@@ -78,3 +78,20 @@ def test_fourbar_plots_the_drive_torque(tmp_path):
     assert main(["run", str(EXAMPLES / "fourbar.toml"), "--out", str(out), "--quiet"]) == 0
     header = (out / "results.csv").read_text().splitlines()[0]
     assert "joint_torque:A [N m]" in header and "joint_angle:A [rad]" in header
+
+
+def test_flexible_results_get_a_deviation_plot(tmp_path):
+    from flexdyn.cli.run import write_outputs
+    from flexdyn.model.mechanism_loader import load_mechanism
+    from flexdyn.results import SimulationResult
+    from flexdyn.rigid import simulate_rigid
+
+    mech = load_mechanism(EXAMPLES / "hydraulic_boom.toml")
+    rigid = simulate_rigid(mech, "holding")
+    signals = dict(rigid.signals)
+    tip = signals["point:T"]
+    wobble = np.stack([0.0 * rigid.time, 0.002 * np.sin(rigid.time)], axis=1)
+    signals.update({"rigid_point:T": tip, "point:T": tip + wobble, "deviation:T": wobble})
+    flexible = SimulationResult(method="ked", time=rigid.time, signals=signals, units=rigid.units, meta=rigid.meta)
+    write_outputs(flexible, mech, tmp_path)
+    assert (tmp_path / "deviation.png").stat().st_size > 10_000

@@ -6,7 +6,8 @@ Writes into DIR (atomically: a failed run leaves any previous DIR untouched):
                         pressures, driven joints' angles and torques
 ``signals.csv``         every signal of the result (adds pin forces, energies, powers)
 ``summary.json``        the run in numbers (extremes, power balance, solver counters)
-``end_effector_path.png`` and ``cylinder_forces.png``
+``end_effector_path.png`` and ``cylinder_forces.png``; ``deviation.png`` when the result has
+                        the end effector's ``deviation:`` signal (flexible methods)
 
 Methods
 -------
@@ -174,9 +175,15 @@ def write_outputs(result: SimulationResult, mechanism: Mechanism, directory: Pat
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from flexdyn.post.mechanism_plots import plot_cylinder_forces, plot_end_effector_path
+        from flexdyn.post.mechanism_plots import plot_cylinder_forces, plot_deviation, plot_end_effector_path
 
-        for filename, plot in (("end_effector_path.png", plot_end_effector_path), ("cylinder_forces.png", plot_cylinder_forces)):
+        plots_to_make: list[tuple[str, Any]] = [
+            ("end_effector_path.png", plot_end_effector_path),
+            ("cylinder_forces.png", plot_cylinder_forces),
+        ]
+        if f"deviation:{result.meta.get('end_effector')}" in result.signals:
+            plots_to_make.append(("deviation.png", plot_deviation))
+        for filename, plot in plots_to_make:
             fig = plot(result)
             fig.savefig(directory / filename, dpi=120)
             plt.close(fig)

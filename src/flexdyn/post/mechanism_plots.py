@@ -73,3 +73,23 @@ def plot_cylinder_forces(result: SimulationResult, ax: Any = None) -> Any:
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
     return fig
+
+
+def plot_deviation(result: SimulationResult, point: str | None = None, ax: Any = None) -> Any:
+    """Elastic deviation (flexible minus rigid position) of the end effector over time, mm.
+
+    Needs the ``deviation:<point>`` signal of a flexible method (KED, nonlinear).
+    """
+    name = point or str(result.meta.get("end_effector"))
+    fig, ax = _axes(ax)
+    dev = np.asarray(result[f"deviation:{name}"]) * 1e3
+    ax.plot(result.time, dev[:, 0], label=f"{name}: x deviation")
+    ax.plot(result.time, dev[:, 1], label=f"{name}: y deviation")
+    ax.plot(result.time, np.hypot(dev[:, 0], dev[:, 1]), "k--", lw=1, label=f"{name}: magnitude")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("flexible minus rigid position [mm]")
+    ax.set_title(f"{result.method}: elastic deviation of point {name}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    return fig
