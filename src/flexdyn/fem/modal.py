@@ -49,7 +49,7 @@ SHIFT_RTOL = 1e-12
 DENSE_SHIFT_RTOL = SHIFT_RTOL
 """Shift of the dense inverted problem."""
 
-DENSE_LIMIT = 400
+DENSE_LIMIT = 100
 """Reduced DOF count up to which ``method="auto"`` uses the dense solver (see docs/_drafts/fem.md)."""
 
 
@@ -116,8 +116,8 @@ def modal_analysis(
     method
         ``"dense"``, ``"sparse"`` or ``"auto"`` (dense up to ``dense_limit`` reduced DOFs).
     sigma
-        Shift of the sparse solver, (rad/s)^2. Default ``-SHIFT_RTOL * lambda_scale``: just
-        below zero, so that ``K - sigma M`` is regular even with rigid-body modes.
+        Shift of the sparse solver, (rad/s)^2. Default: 0 (the unshifted K is factorized once),
+        or ``-SHIFT_RTOL * lambda_scale`` when K is exactly singular (rigid-body modes).
     rigid_rtol
         Relative threshold for rigid-body modes; default `RIGID_RTOL` of the method used (see
         the module docstring).
@@ -203,27 +203,36 @@ def _dense(Kr: sp.csr_matrix, Mr: sp.csr_matrix, k: int, lambda_scale: float) ->
 
     Solving for the *largest* ``mu`` puts the round-off relative to the lowest modes (as in
     shift-invert) instead of relative to the stiffest one: on a 200-element cantilever the first
-    frequency is then exact to 2e-7 instead of 2e-5 with the direct ``eigh(K, M)``.
+    frequency is then exact to 2e-7 instead of 2e-5 with the direct ``eigh(K, M)``. ``delta = 0``
+    unless K is singular (rigid-body modes), then ``DENSE_SHIFT_RTOL * lambda_scale``.
     """
     Kd = Kr.toarray()
     Md = Mr.toarray()
     Kd = 0.5 * (Kd + Kd.T)
     Md = 0.5 * (Md + Md.T)
     n = Kd.shape[0]
-    delta = DENSE_SHIFT_RTOL * lambda_scale
+    delta = 0.0
     try:
-        mu, vecs = scipy.linalg.eigh(Md, Kd + delta * Md, subset_by_index=[n - k, n - 1])
+        # K itself first: an unshifted K keeps the element-level exactness of its rigid-body null
+        # space, which the lowest frequencies of fine meshes depend on.
+        mu, vecs = scipy.linalg.eigh(Md, Kd, subset_by_index=[n - k, n - 1])
     except np.linalg.LinAlgError:
+        delta = DENSE_SHIFT_RTOL * lambda_scale
+        try:
+            mu, vecs = scipy.linalg.eigh(Md, Kd + delta * Md, subset_by_index=[n - k, n - 1])
+        except np.linalg.LinAlgError:
+            mu = np.zeros(0)
+    if mu.size == 0:
         ev = np.linalg.eigvalsh(Md)
         if ev[0] <= 1e-14 * ev[-1]:
             raise SolverError(
                 f"mass matrix is not positive definite (smallest eigenvalue {ev[0]:.3g} kg); a combination of "
                 "DOFs carries no mass"
-            ) from None
+            )
         raise SolverError(
             "stiffness matrix is indefinite: K + delta M is not positive definite; the structure is unstable "
             "(compressive geometric stiffness above buckling, or a negative spring)"
-        ) from None
+        )
     if mu.min() <= 0:
         raise SolverError(
             "stiffness matrix is indefinite: a negative eigenvalue below -delta; the structure is unstable "
@@ -242,10 +251,21 @@ def _sparse(
 ) -> tuple[FloatArray, FloatArray]:
     Kc = Kr.tocsc()
     Mc = Mr.tocsc()
+    opinv = None
     if sigma is None:
-        sigma = -SHIFT_RTOL * lambda_scale
+        # sigma = 0 on the unshifted K when it factorizes (K - sigma M rounded in floating point
+        # loses the lowest frequency of a 1000-element beam to 1e-4); a free structure whose K
+        # is exactly singular falls back to a small negative shift.
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                lu = spla.splu(Kc)
+            sigma = 0.0
+            opinv = spla.LinearOperator(Kc.shape, matvec=lu.solve, dtype=float)
+        except (RuntimeError, Warning):
+            sigma = -SHIFT_RTOL * lambda_scale
     try:
-        vals, vecs = spla.eigsh(Kc, k=k, M=Mc, sigma=sigma, which="LM", tol=1e-12, maxiter=2000)
+        vals, vecs = spla.eigsh(Kc, k=k, M=Mc, sigma=sigma, which="LM", tol=1e-12, maxiter=2000, OPinv=opinv)
     except spla.ArpackNoConvergence as exc:
         raise SolverError(
             f"sparse eigensolver (shift-invert Lanczos, sigma = {sigma:.3g} (rad/s)^2) did not converge: "

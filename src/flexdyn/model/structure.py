@@ -42,6 +42,13 @@ SUPPORT_PRESETS = {
 """Named support conditions: which DOFs they fix."""
 
 
+MAX_ELEMENTS_PER_MEMBER = 1000
+"""Refinement limit per member. Round-off in the lowest frequency of one cantilever member grows
+with its element count (the stiffness spectrum spans (L/h)^4): measured 2e-9 at 300 elements,
+1e-7 at 700 and 1000, 4e-6 at 1400, 3e-4 at 2000 (benchmarks/fem_scaling.py); the discretisation
+error is already 1e-10 at 100 elements."""
+
+
 def _finite(values: tuple[float, ...]) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
@@ -59,7 +66,7 @@ class Member:
     section, material
         Cross-section and material.
     elements
-        Number of elements (>= 1).
+        Number of elements (1 to `MAX_ELEMENTS_PER_MEMBER`).
     orientation
         Spatial models: reference vector in the local x-y plane (see `flexdyn.fem.frame3d`),
         ``None`` for the default; ignored in planar models.
@@ -80,6 +87,12 @@ class Member:
         problems = []
         if not (isinstance(self.elements, int) and self.elements >= 1):
             problems.append(f"member '{self.name}': elements = {self.elements!r} must be an integer >= 1")
+        elif self.elements > MAX_ELEMENTS_PER_MEMBER:
+            problems.append(
+                f"member '{self.name}': elements = {self.elements} exceeds {MAX_ELEMENTS_PER_MEMBER}; finer meshes "
+                "lose their lowest frequencies to round-off (the stiffness spectrum grows as (L/h)^4); 100 "
+                "elements already give them to 1e-10"
+            )
         if self.start == self.end:
             problems.append(f"member '{self.name}': starts and ends at the same point '{self.start}'")
         if self.orientation is not None and (len(self.orientation) != 3 or not _finite(self.orientation)):

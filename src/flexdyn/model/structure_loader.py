@@ -53,6 +53,7 @@ from flexdyn.model.fields import TableReader, describe, load_toml
 from flexdyn.model.library import parse_materials, parse_sections
 from flexdyn.model.structure import (
     DOF_NAMES,
+    MAX_ELEMENTS_PER_MEMBER,
     SUPPORT_PRESETS,
     Member,
     NodeMass,
@@ -167,7 +168,7 @@ def parse_structure(data: Mapping[str, Any], *, source: str | None = None) -> St
             collector.add(r.unknown_name_message("section", sec_name, list(sections)))
         if mat_name is not None and mat_name not in materials and mat_name not in bad_materials:
             collector.add(r.unknown_name_message("material", mat_name, list(materials)))
-        n_el = r.integer("elements", min=1, max=100000, default=1)
+        n_el = r.integer("elements", min=1, max=MAX_ELEMENTS_PER_MEMBER, default=1)
         orientation = None
         shear = False
         if dim == 3:
