@@ -38,6 +38,21 @@ __all__ = [
 ]
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Cross product over the last axis (lighter than ``np.cross`` for small batches)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
+def _matvec(m: FloatArray, v: FloatArray) -> FloatArray:
+    return (m @ v[..., None])[..., 0]
+
+
 def _as_batch(q: FloatArray, n: int, what: str) -> FloatArray:
     arr = np.asarray(q, dtype=float)
     if arr.shape[-1:] != (n,):
@@ -96,15 +111,15 @@ def inverse_dynamics_rnea(
         zi = z[..., i, :]
         w_prev = w
         w = w_prev + zi * qd[..., i, None]
-        dw = dw + zi * qdd[..., i, None] + np.cross(w_prev, zi) * qd[..., i, None]
+        dw = dw + zi * qdd[..., i, None] + _cross(w_prev, zi) * qd[..., i, None]
         r = o[..., i + 1, :] - o[..., i, :]
-        acc = acc + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        acc = acc + _cross(dw, r) + _cross(w, _cross(w, r))
         Ri = R[..., i + 1, :, :]
         rc = Ri @ coms[i]  # centre of mass relative to o_i
-        a_c = acc + np.cross(dw, rc) + np.cross(w, np.cross(w, rc))
+        a_c = acc + _cross(dw, rc) + _cross(w, _cross(w, rc))
         I_world = Ri @ inertias[i] @ np.swapaxes(Ri, -1, -2)
-        Iw = np.einsum("...ij,...j->...i", I_world, w)
-        N = np.einsum("...ij,...j->...i", I_world, dw) + np.cross(w, Iw)
+        Iw = _matvec(I_world, w)
+        N = _matvec(I_world, dw) + _cross(w, Iw)
         forces.append(masses[i] * a_c)
         moments_c.append(N)
         lever_c.append(r + rc)  # c_i - o_{i-1}
@@ -115,8 +130,8 @@ def inverse_dynamics_rnea(
     for i in range(n - 1, -1, -1):
         r = o[..., i + 1, :] - o[..., i, :]
         f_i = forces[i] + f_next
-        n_i = moments_c[i] + np.cross(lever_c[i], forces[i]) + n_next + np.cross(r, f_next)
-        tau[..., i] = np.einsum("...j,...j->...", z[..., i, :], n_i)
+        n_i = moments_c[i] + _cross(lever_c[i], forces[i]) + n_next + _cross(r, f_next)
+        tau[..., i] = np.sum(z[..., i, :] * n_i, axis=-1)
         f_next, n_next = f_i, n_i
     return tau
 
