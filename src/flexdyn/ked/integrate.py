@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexdyn.errors import ModelError
 from flexdyn.ked.base import Hold, KedResponse, KedSolver, LoadRule, ProgressCallback
-from flexdyn.ked.linalg import factorize
+from flexdyn.ked.linalg import static_solver
 from flexdyn.ked.modal import ModalDuhamel
 from flexdyn.ked.newmark import Newmark
 from flexdyn.ked.system import KedSystem
@@ -35,7 +35,7 @@ def initial_state(system: KedSystem, t0: float, kind: InitialState) -> tuple[Flo
         return np.zeros(n), np.zeros(n)
     if kind == "static":
         mats = system.matrices(t0)
-        solve = factorize(mats.K, name="K at the initial time", where=mats.label)
+        solve = static_solver(mats, where=mats.label or f"t = {t0:.6g} s")
         return solve(mats.P), np.zeros(n)
     raise ModelError(f"KED: initial state {kind!r} must be 'static' or 'undeformed' (or arrays z0, zdot0)")
 

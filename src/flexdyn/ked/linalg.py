@@ -11,7 +11,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from flexdyn.errors import SolverError
-from flexdyn.ked.system import Matrix
+from flexdyn.ked.system import Matrix, SegmentMatrices
 
 FloatArray = NDArray[np.float64]
 
@@ -20,7 +20,7 @@ DENSE_LIMIT = 2000
 #: eigenvalues omega^2 above -NEG_TOL * max(omega^2) count as round-off of a zero mode
 NEG_TOL = 1e-10
 
-__all__ = ["modes", "factorize", "dense", "DENSE_LIMIT"]
+__all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT"]
 
 
 def dense(A: Matrix) -> FloatArray:
@@ -84,3 +84,13 @@ def factorize(A: Matrix, *, name: str, where: str = "") -> Callable[[FloatArray]
             where=[where] if where else [],
         ) from exc
     return lambda b: sla.cho_solve(cf, b, check_finite=False)
+
+
+def static_solver(mats: SegmentMatrices, *, where: str = "") -> Callable[[FloatArray], FloatArray]:
+    """``P -> K^-1 P`` of the (constrained) structure: ``T (T^T K T)^-1 T^T P`` with constraints."""
+    if mats.T is None:
+        return factorize(mats.K, name="K", where=where)
+    _, Kr, T = mats.reduced()
+    assert T is not None
+    solve = factorize(Kr, name="reduced stiffness T^T K T", where=where)
+    return lambda P: T @ solve(T.T @ P)

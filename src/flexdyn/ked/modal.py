@@ -49,8 +49,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexdyn.errors import ModelError
 from flexdyn.ked.base import KedSolver
-from flexdyn.ked.linalg import factorize, modes
-from flexdyn.ked.system import Matrix, SegmentMatrices, same_matrix
+from flexdyn.ked.linalg import modes, static_solver
+from flexdyn.ked.system import Matrix, SegmentMatrices, same_segment_matrices
 
 FloatArray = NDArray[np.float64]
 
@@ -197,6 +197,7 @@ class ModalDuhamel(KedSolver):
         self._zeta_in = zeta
         self._M: Matrix | None = None
         self._K: Matrix | None = None
+        self._T: Matrix | None = None
         self._omega: FloatArray = np.zeros(0)
         self._phi: FloatArray = np.zeros((0, 0))
         self._Mphi: FloatArray = np.zeros((0, 0))
@@ -205,9 +206,10 @@ class ModalDuhamel(KedSolver):
 
     def _start(self, mats: SegmentMatrices, z0: FloatArray, zdot0: FloatArray) -> None:
         n = mats.n_dof
-        m = n if self.options["n_modes"] is None else int(self.options["n_modes"])
-        if m > n:
-            raise ModelError(f"KED modal solver: n_modes = {m} exceeds the {n} DOFs of the system")
+        r = mats.n_reduced
+        m = r if self.options["n_modes"] is None else int(self.options["n_modes"])
+        if m > r:
+            raise ModelError(f"KED modal solver: n_modes = {m} exceeds the {r} independent DOFs of the system")
         if self._zeta_in.size not in (1, m):
             raise ModelError(f"KED modal solver: damping_ratio has {self._zeta_in.size} values for {m} modes")
         self.n_freq = m
@@ -222,21 +224,27 @@ class ModalDuhamel(KedSolver):
     def _segment(
         self, k: int, mats: SegmentMatrices, dt: float, taus: FloatArray, P_end: FloatArray | None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        changed = not (same_matrix(mats.M, self._M) and same_matrix(mats.K, self._K))
+        changed = self._M is None or not same_segment_matrices(mats, self._M, self._K, self._T)
         if changed:
             if self._eta is not None and self._etadot is not None:  # map the last end state back
                 self._q = self._phi @ self._eta + self._corr
                 self._v = self._phi @ self._etadot + self._corr_rate
             where = mats.label or f"segment {k}"
-            self._omega, self._phi = modes(mats.M, mats.K, self.n_freq, where=where)
+            if mats.T is None:
+                self._omega, self._phi = modes(mats.M, mats.K, self.n_freq, where=where)
+            else:
+                Mr, Kr, T = mats.reduced()
+                assert T is not None
+                self._omega, phi_r = modes(Mr, Kr, self.n_freq, where=where)
+                self._phi = T @ phi_r  # constrained modes in the full coordinates
             self.stats.eigensolves += 1
             self._Mphi = np.asarray(mats.M @ self._phi)
             self._eta = self._Mphi.T @ self._q
             self._etadot = self._Mphi.T @ self._v
             if self._correct(mats):
-                self._solve_K = factorize(mats.K, name="K", where=where)
+                self._solve_K = static_solver(mats, where=where)
                 self.stats.factorizations += 1
-            self._M, self._K = mats.M, mats.K
+            self._M, self._K, self._T = mats.M, mats.K, mats.T
         assert self._eta is not None and self._etadot is not None
         omega, phi, zeta = self._omega, self._phi, self._zeta
         p = phi.T @ mats.P
@@ -296,7 +304,7 @@ class ModalDuhamel(KedSolver):
         return zs, vs, acc, omega
 
     def _correct(self, mats: SegmentMatrices) -> bool:
-        return bool(self.options["static_correction"]) and self.n_freq < mats.n_dof
+        return bool(self.options["static_correction"]) and self.n_freq < mats.n_reduced
 
     def _truncated_static(self, P: FloatArray, p: FloatArray, omega: FloatArray, phi: FloatArray) -> FloatArray:
         """``(K^-1 - phi diag(1/omega^2) phi^T) P``: static response of the dropped modes."""

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from flexdyn.errors import ModelError
 from flexdyn.ked.base import KedSolver
 from flexdyn.ked.linalg import dense, factorize, modes
-from flexdyn.ked.system import Matrix, SegmentMatrices, same_matrix
+from flexdyn.ked.system import Matrix, SegmentMatrices, same_segment_matrices
 
 FloatArray = NDArray[np.float64]
 
@@ -82,11 +82,12 @@ class Newmark(KedSolver):
         self.n_freq = int(o["n_frequencies"])
         self._M: Matrix | None = None
         self._K: Matrix | None = None
+        self._T: Matrix | None = None
         self._h = -1.0
 
     def _start(self, mats: SegmentMatrices, z0: FloatArray, zdot0: FloatArray) -> None:
-        if self.n_freq > mats.n_dof:
-            raise ModelError(f"KED newmark: n_frequencies = {self.n_freq} exceeds the {mats.n_dof} DOFs")
+        if self.n_freq > mats.n_reduced:
+            raise ModelError(f"KED newmark: n_frequencies = {self.n_freq} exceeds the {mats.n_reduced} independent DOFs")
         self._q = z0.copy()
         self._v = zdot0.copy()
 
@@ -98,43 +99,53 @@ class Newmark(KedSolver):
         n_sub = int(self.options["substeps"])
         h = dt / n_sub
         where = mats.label or f"segment {k}"
-        changed = not (same_matrix(mats.M, self._M) and same_matrix(mats.K, self._K))
+        changed = self._M is None or not same_segment_matrices(mats, self._M, self._K, self._T)
         if changed:
-            self._Md, self._Kd = dense(mats.M), dense(mats.K)
+            Mr, Kr, T = mats.reduced()
+            self._Mr, self._Kr, self._Td = Mr, Kr, T
             if zeta > 0.0 or self.n_freq > 0:
-                n_eig = mats.n_dof if zeta > 0.0 else self.n_freq
-                omega, phi = modes(mats.M, mats.K, n_eig, where=where)
+                n_eig = len(Mr) if zeta > 0.0 else self.n_freq
+                omega, phi = modes(Mr, Kr, n_eig, where=where)
                 self.stats.eigensolves += 1
                 self._omega = omega[: self.n_freq]
                 if zeta > 0.0:
-                    mphi = self._Md @ phi
+                    mphi = Mr @ phi
                     self._C: FloatArray | None = (mphi * (2.0 * zeta * omega)) @ mphi.T
                 else:
                     self._C = None
             else:
                 self._omega = np.zeros(0)
                 self._C = None
-            self._solve_M = factorize(mats.M, name="M", where=where)
+            self._solve_M = factorize(Mr, name="M" if T is None else "reduced mass T^T M T", where=where)
             self.stats.factorizations += 1
+            if T is None:
+                self._y, self._yv = self._q, self._v
+            else:
+                # mass-weighted projection of the state onto the new admissible displacements
+                Mfull = dense(mats.M)
+                self._y = self._solve_M(T.T @ (Mfull @ self._q))
+                self._yv = self._solve_M(T.T @ (Mfull @ self._v))
         if abs(h - self._h) <= 1e-10 * h:
             # same step up to round-off of the time grid: reuse the factorisation, and step with
             # exactly the h it was built for (the segment then ends within 1e-10 dt of t_k+1)
             h = self._h
         if changed or h != self._h:
-            S = self._Md + beta * h * h * self._Kd
+            S = self._Mr + beta * h * h * self._Kr
             if self._C is not None:
                 S = S + gamma * h * self._C
             self._solve_S: Callable[[FloatArray], FloatArray] = factorize(S, name="Newmark matrix M + gamma h C + beta h^2 K", where=where)
             self.stats.factorizations += 1
             self._h = h
-        self._M, self._K = mats.M, mats.K
-        K, C, P = self._Kd, self._C, mats.P
+        self._M, self._K, self._T = mats.M, mats.K, mats.T
+        K, C, T = self._Kr, self._C, self._Td
+        P = mats.P if T is None else T.T @ mats.P
+        P_e = None if P_end is None else (P_end if T is None else T.T @ P_end)
 
-        n = mats.n_dof
-        Q = np.empty((n_sub + 1, n))
+        r = len(K)
+        Q = np.empty((n_sub + 1, r))
         Vn = np.empty_like(Q)
         An = np.empty_like(Q)
-        q, v = self._q, self._v
+        q, v = self._y, self._yv
         rhs = P - K @ q
         if C is not None:
             rhs = rhs - C @ v
@@ -144,7 +155,7 @@ class Newmark(KedSolver):
         for j in range(n_sub):
             q_pred = q + h * v + c1 * a
             v_pred = v + c2 * a
-            P_j = P if P_end is None else P + (P_end - P) * ((j + 1) / n_sub)
+            P_j = P if P_e is None else P + (P_e - P) * ((j + 1) / n_sub)
             rhs = P_j - K @ q_pred
             if C is not None:
                 rhs = rhs - C @ v_pred
@@ -152,11 +163,13 @@ class Newmark(KedSolver):
             q = q_pred + beta * h * h * a
             v = v_pred + gamma * h * a
             Q[j + 1], Vn[j + 1], An[j + 1] = q, v, a
-        self._q, self._v = q, v
+        self._y, self._yv = q, v
+        self._q = q if T is None else T @ q
+        self._v = v if T is None else T @ v
         self.stats.steps += n_sub
 
         if len(taus) == 0:
-            empty = np.zeros((0, n))
+            empty = np.zeros((0, mats.n_dof))
             return empty, empty, empty, self._omega
         j = np.clip((taus / h).astype(int), 0, n_sub - 1)
         s = np.clip(taus / h - j, 0.0, 1.0)[:, None]
@@ -167,4 +180,6 @@ class Newmark(KedSolver):
         zs = h00 * Q[j] + h10 * h * Vn[j] + h01 * Q[j + 1] + h11 * h * Vn[j + 1]
         vs = (1 - s) * Vn[j] + s * Vn[j + 1]
         acc = (1 - s) * An[j] + s * An[j + 1]
+        if T is not None:
+            zs, vs, acc = zs @ T.T, vs @ T.T, acc @ T.T
         return zs, vs, acc, self._omega

@@ -65,6 +65,12 @@ class SegmentMatrices:
         definite (the structure must be held: no rigid-body modes).
     P
         Load vector, (n_dof,), N (N m on rotations).
+    T
+        Optional constraint basis, (n_dof, n_red): the admissible displacements are ``z = T y``
+        (supports, pins, rigid links eliminated; `flexdyn.fem.assembly.ConstraintMap.T`). The
+        solvers then work with ``T^T M T``, ``T^T K T``, ``T^T P``, while the state stays in the
+        full coordinates, whose count must not change; ``T`` itself may change from segment to
+        segment (the constraint directions turn with the mechanism). ``None``: no constraints.
     label
         Optional description, used in error messages (e.g. ``"t = 1.2 s"``).
 
@@ -78,6 +84,7 @@ class SegmentMatrices:
     M: Matrix
     K: Matrix
     P: FloatArray
+    T: Matrix | None = None
     label: str = ""
 
     def __post_init__(self) -> None:
@@ -95,6 +102,12 @@ class SegmentMatrices:
             problems.append(f"{owner}: P has shape {P.shape}, must be ({n},) like M")
         elif not np.all(np.isfinite(P)):
             problems.append(f"{owner}: P has non-finite entries (N)")
+        if self.T is not None:
+            T = _as_matrix(self.T, "T", owner)
+            if T.shape[0] != n or not 0 < T.shape[1] <= n:
+                problems.append(f"{owner}: T has shape {T.shape}, must be ({n}, r) with 0 < r <= {n}")
+            elif T is not self.T:
+                object.__setattr__(self, "T", T)
         if problems:
             raise ModelError(problems)
         if M is not self.M:
@@ -107,6 +120,30 @@ class SegmentMatrices:
     @property
     def n_dof(self) -> int:
         return int(self.M.shape[0])
+
+    @property
+    def n_reduced(self) -> int:
+        """Independent DOFs: ``T.shape[1]``, or ``n_dof`` without constraints."""
+        return int(self.M.shape[0] if self.T is None else self.T.shape[1])
+
+    def reduced(self) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """Dense ``(T^T M T, T^T K T, T)`` (``T`` dense, or ``None`` without constraints)."""
+        M = np.asarray(self.M.toarray() if sp.issparse(self.M) else self.M, dtype=float)
+        K = np.asarray(self.K.toarray() if sp.issparse(self.K) else self.K, dtype=float)
+        if self.T is None:
+            return M, K, None
+        T = np.asarray(self.T.toarray() if sp.issparse(self.T) else self.T, dtype=float)
+        Mr, Kr = T.T @ M @ T, T.T @ K @ T
+        return 0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), T
+
+
+def same_segment_matrices(a: SegmentMatrices, M: Matrix | None, K: Matrix | None, T: Matrix | None) -> bool:
+    """Whether ``a`` has the given M, K and T (same objects or entries; ``T`` both ``None`` ok)."""
+    if not (same_matrix(a.M, M) and same_matrix(a.K, K)):
+        return False
+    if a.T is None or T is None:
+        return a.T is None and T is None
+    return same_matrix(a.T, T)
 
 
 @runtime_checkable

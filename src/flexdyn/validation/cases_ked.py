@@ -199,3 +199,40 @@ def energy() -> list[Check]:
         tol = r.stats.steps * n * 10 * EPS
         checks.append(Check(case="ked-energy", quantity=f"{solver} max |E - E0| / E scale", computed=drift, reference=0.0, tolerance=tol, scale=1.0))
     return checks
+
+
+@case("ked-modal-vs-newmark")
+def modal_vs_newmark() -> list[Check]:
+    """KED of examples/hydraulic_boom.toml (lifting, everything flexible, 40 segments): the
+    modal-Duhamel and Newmark solvers integrate the same frozen structures and loads, so they
+    differ only by Newmark's time discretization. Its period error ``(w h)^2 / 12`` per radian,
+    accumulated over the run's duration T, bounds the difference of the tip's dynamic deviation,
+    relative to its amplitude, by ``w1 T (w1 h)^2 / 12`` (w1: highest first-mode frequency along
+    the motion; the higher modes carry little of the tip motion). Halving h must quarter it."""
+    from pathlib import Path
+
+    from flexdyn.ked.simulate import simulate_ked
+    from flexdyn.model.mechanism_loader import load_mechanism
+    from flexdyn.rigid import solve_rigid_motion
+
+    path = Path(__file__).resolve().parents[3] / "examples" / "hydraulic_boom.toml"
+    mech = load_mechanism(path)
+    rigid = solve_rigid_motion(mech, "lifting")
+    point = rigid.case.end_effector
+    ref = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40)
+    dyn = ref[f"dynamic_deviation:{point}"]
+    amplitude = float(np.max(np.abs(dyn)))
+    seg_dt = float(rigid.time[-1] - rigid.time[0]) / int(ref.meta["n_segments"])
+    w1 = 2 * np.pi * float(np.max(ref["frequency:1"]))
+    T = float(rigid.time[-1] - rigid.time[0])
+    errors = []
+    for sub in (50, 100):
+        nm = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40, solver="newmark", substeps=sub)
+        errors.append(float(np.max(np.abs(nm[f"dynamic_deviation:{point}"] - dyn)) / amplitude))
+    h = seg_dt / 100
+    bound = w1 * T * (w1 * h) ** 2 / 12
+    return [
+        Check(case="ked-modal-vs-newmark", quantity=f"max |dev_newmark - dev_modal| / amplitude at {point}, h = {h * 1e3:.2g} ms", computed=errors[1], reference=0.0, tolerance=bound, scale=1.0),
+        # second order: error ratio 4 when h halves; +-15 % for the pre-asymptotic higher modes
+        Check(case="ked-modal-vs-newmark", quantity="Newmark error ratio h / (h/2) (order 2: 4)", computed=errors[0] / errors[1], reference=4.0, tolerance=0.15),
+    ]

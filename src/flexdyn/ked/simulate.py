@@ -1,0 +1,482 @@
+"""KED of a planar mechanism: `simulate_ked` (method ``"ked"``).
+
+1. The rigid motion (`flexdyn.rigid.solve_rigid_motion`) gives ``q, q', q''`` on the case's grid.
+2. At the segment boundaries (a subset of that grid) the mechanism is frozen into its
+   instantaneous structure (`flexdyn.ked.structure`): ``M_k, K_k``, the constraint basis ``T_k``
+   and the loads ``P_k`` (gravity, external forces and the d'Alembert loads of the rigid motion).
+3. The elastic response ``M z'' + K z = P`` is integrated with `flexdyn.ked.integrate` (modal
+   Duhamel or Newmark), the matrices held per segment.
+4. The total motion is ``X = U + Z``: every named point's flexible path is its rigid path plus its
+   elastic displacement.
+
+The quasi-static split (``split="quasi-static"``, default)
+---------------------------------------------------------
+Holding ``K`` constant per segment turns the smooth change of the static deflection along the
+motion into steps, and every step kicks the structure into vibration by the change of the
+deflection over one segment (tens of mm on the forging lift with 40 segments, where the true
+dynamic deviation is 0.16 mm). Writing ``z = z_s + w`` with the quasi-static response
+``z_s(t) = K(t)^-1 P(t)`` (a cubic spline through its values at the segment boundaries) leaves
+
+    M w'' + K w = -M z_s''
+
+for the dynamic remainder ``w``, which is small, so that the held matrices kick it only by
+``dK w``. This is the same equation, not a different model: with ``split="none"`` the plain
+seed recursion on ``z`` is integrated, and both converge to one solution as the segments shrink
+(tests/test_ked_structure.py). The rigid accelerations, and with them the inertial loads and
+``z_s``, may jump (a sine-ramp drive starts and stops with an acceleration step); a spline
+cannot follow a jump, so the motion is cut into *pieces* at the grid intervals where the
+accelerations jump (`acceleration_jumps`): each jump interval is one plain segment (``z``
+integrated directly, the load linear across it), and each piece between jumps has its own
+spline. The state ``z, z'`` is carried across.
+
+Outputs
+-------
+``point:<p>`` flexible path, ``rigid_point:<p>``, ``deviation:<p>`` (flexible minus rigid),
+``static_deviation:<p>`` (the sag under gravity alone, ``K^-1 P_gravity`` at each configuration),
+``dynamic_deviation:<p>`` (deviation minus static sag: the part the motion causes),
+``cylinder_force:<c>`` (flexible cylinders: spring force ``k e^T (u_rod - u_base)``; rigid
+cylinders: the rigid model's force), ``cylinder_length:<c>``, ``cylinder_pressure:<c>``,
+``stress_vm_max:<member>`` (maximum von Mises stress over the member's elements and recovery
+points, from the elastic section forces), ``frequency:<k>`` (natural frequencies of each
+segment's structure, Hz).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicSpline
+
+from flexdyn.errors import ModelError
+from flexdyn.fem.stress import section_stresses
+from flexdyn.ked.integrate import integrate
+from flexdyn.ked.linalg import factorize
+from flexdyn.ked.structure import InstantaneousStructure, StructureState, build_structure, element_section_forces
+from flexdyn.ked.system import SegmentMatrices
+from flexdyn.ked.threads import single_blas_thread
+from flexdyn.model.mechanism import LoadCase, Mechanism
+from flexdyn.results import SimulationResult, SolverStats
+from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion
+
+FloatArray = NDArray[np.float64]
+Split = Literal["quasi-static", "none"]
+
+__all__ = ["simulate_ked", "KedRun", "run_ked", "default_segments"]
+
+#: default number of segments with frozen matrices
+DEFAULT_SEGMENTS = 40
+
+
+def default_segments(duration: float, n_grid: int) -> int:
+    """Default segment count: 40, or the rigid grid's number of intervals if fewer.
+
+    With the quasi-static split the matrices may be held over long segments: on the forging
+    lift (tau = 20 s) the maximum dynamic tong deviation changes by 3 % from 10 to 400 segments
+    and by < 0.5 % from 40 to 400, while the plain recursion still errs by 1 mm (8x) at 100
+    (docs/_drafts/ked.md). ``duration`` (s) is accepted for future rules."""
+    del duration
+    return max(1, min(n_grid - 1, DEFAULT_SEGMENTS))
+
+
+def acceleration_jumps(qdd: FloatArray, *, ratio: float = 20.0) -> NDArray[np.int64]:
+    """Grid intervals ``i`` (between samples i and i+1) across which the rigid accelerations
+    jump: the largest component change, scaled by that component's range, exceeds ``ratio``
+    times the median change (a sine-ramp drive starts and stops with an acceleration step).
+    The inertial loads step there; KED puts a one-interval segment around each jump."""
+    if len(qdd) < 3:
+        return np.zeros(0, dtype=np.int64)
+    scale = np.max(np.abs(qdd), axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    d = np.max(np.abs(np.diff(qdd, axis=0)) / scale, axis=1)
+    med = float(np.median(d))
+    return np.flatnonzero((d > ratio * max(med, 1e-12)) & (d > 1e-6)).astype(np.int64)
+
+
+class _States:
+    """A `KedSystem` over precomputed structure states at the segment boundaries."""
+
+    def __init__(self, times: FloatArray, mats: list[SegmentMatrices]) -> None:
+        self.times = times
+        self.mats = mats
+
+    @property
+    def n_dof(self) -> int:
+        return self.mats[0].n_dof
+
+    def matrices(self, t: float) -> SegmentMatrices:
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        return self.mats[min(max(k, 0), len(self.mats) - 1)]
+
+
+class KedRun:
+    """Everything a KED run computed, before it is flattened into a `SimulationResult`.
+
+    Attributes: ``structure``, ``rigid`` (`RigidMotion`), ``segment_index`` (indices of the
+    segment boundaries in the rigid grid), ``time`` (output grid, s), ``z``, ``zdot`` (elastic
+    displacements and velocities, (n_t, n_dof)), ``z_static`` (sag under gravity alone),
+    ``omega`` (rad/s per segment).
+    """
+
+    def __init__(self, **kw: Any) -> None:
+        self.__dict__.update(kw)
+
+    structure: InstantaneousStructure
+    rigid: RigidMotion
+    segment_index: NDArray[np.int64]
+    time: FloatArray
+    z: FloatArray
+    zdot: FloatArray
+    z_static: FloatArray
+    omega: FloatArray
+    options: dict[str, Any]
+    stats: SolverStats
+
+
+def run_ked(
+    mechanism: Mechanism,
+    case: str | LoadCase | None = None,
+    *,
+    flexible: str | Sequence[str] = "all",
+    solver: str = "modal",
+    initial_state: Literal["static", "undeformed"] = "static",
+    n_segments: int | None = None,
+    split: Split = "quasi-static",
+    load: Literal["constant", "linear"] = "linear",
+    rigid: RigidMotion | None = None,
+    n_frequencies: int = 6,
+    progress: bool = False,
+    **solver_options: Any,
+) -> KedRun:
+    """Run KED and return the raw `KedRun` (see `simulate_ked` for the parameters)."""
+    start = _time.perf_counter()
+    case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
+    if split not in ("quasi-static", "none"):
+        raise ModelError(f"KED: split = {split!r} must be 'quasi-static' or 'none'")
+    if initial_state not in ("static", "undeformed"):
+        raise ModelError(f"KED: initial_state = {initial_state!r} must be 'static' or 'undeformed'")
+    if rigid is None:
+        rigid = solve_rigid_motion(mechanism, case_obj.name, progress=progress)
+    elif rigid.case.name != case_obj.name or rigid.mechanism is not mechanism:
+        raise ModelError(f"KED: the rigid motion given is of case '{rigid.case.name}', not '{case_obj.name}'")
+    structure = build_structure(mechanism, case_obj, flexible)
+    grid = rigid.time
+    n_t = len(grid)
+    if n_t < 2:
+        raise ModelError(f"KED: case '{case_obj.name}' has {n_t} time samples; need at least 2")
+    n_seg = default_segments(float(grid[-1] - grid[0]), n_t) if n_segments is None else int(n_segments)
+    if not 1 <= n_seg <= n_t - 1:
+        raise ModelError(f"KED: n_segments = {n_segments!r} must lie in [1, {n_t - 1}] (the rigid grid's intervals)")
+    jumps = acceleration_jumps(rigid.qdd)
+    uniform = np.round(np.linspace(0, n_t - 1, n_seg + 1)).astype(np.int64)
+    idx = np.unique(np.concatenate([uniform, jumps, jumps + 1]))
+    seg_t = grid[idx]
+    scales = rigid.mass_model.force_scale(grid) if len(structure.force_att) else np.zeros((0, n_t))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=2 * len(idx), desc=f"ked {case_obj.name} ({structure.n_dof} DOF)", unit="seg", leave=False, disable=None)
+
+    states: list[StructureState] = []
+    z_qs = np.empty((len(idx), structure.n_dof))
+    z_grav = np.empty_like(z_qs)
+    with single_blas_thread(structure.n_dof <= 1000):
+        k_cyl = structure.cylinder_stiffness_along(rigid.q[idx])
+        for j, k in enumerate(idx):
+            st = structure.state(
+                rigid.q[k],
+                rigid.qd[k],
+                rigid.qdd[k],
+                float(grid[k]),
+                force_scale=scales[:, k] if len(scales) else None,
+                cylinder_stiffness=k_cyl[j],
+            )
+            states.append(st)
+            T = st.T
+            Kr = T.T @ st.K @ T
+            solve = factorize(0.5 * (Kr + Kr.T), name="reduced stiffness", where=st.label)
+            z_qs[j] = T @ solve(T.T @ st.P)
+            z_grav[j] = T @ solve(T.T @ st.P_gravity)
+            if bar is not None:
+                bar.update(1)
+    build_time = _time.perf_counter() - start
+
+    # pieces: runs of segments between acceleration jumps; a jump interval is one plain segment
+    jump_seg = set(int(j) for j in np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1)))
+    pieces: list[tuple[int, int, bool]] = []  # (first boundary, last boundary, split?)
+    j0 = 0
+    for j in range(len(idx) - 1):
+        if j in jump_seg:
+            if j > j0:
+                pieces.append((j0, j, split == "quasi-static"))
+            pieces.append((j, j + 1, False))
+            j0 = j + 1
+    if j0 < len(idx) - 1:
+        pieces.append((j0, len(idx) - 1, split == "quasi-static"))
+
+    n = structure.n_dof
+    z = np.zeros((n_t, n))
+    zdot = np.zeros_like(z)
+    z_static = np.zeros_like(z)
+    omegas: list[FloatArray] = []
+    steps = eig = fac = 0
+    if initial_state == "static":
+        z_now, v_now = z_qs[0].copy(), np.zeros(n)
+    else:
+        z_now, v_now = np.zeros(n), np.zeros(n)
+    opts = dict(solver_options)
+    if solver == "newmark":
+        opts.setdefault("n_frequencies", min(n_frequencies, states[0].T.shape[1]))
+    last_options: dict[str, Any] = {}
+    for p0, p1, use_split in pieces:
+        sl = slice(int(idx[p0]), int(idx[p1]) + 1)
+        out_t = grid[sl]
+        times_p = seg_t[p0 : p1 + 1]
+        if use_split:
+            # z = z_s + w with the quasi-static response z_s = K^-1 P (spline): the held
+            # matrices then act on the small remainder w only
+            spline = CubicSpline(times_p, z_qs[p0 : p1 + 1], axis=0)
+            acc_s = spline(times_p, 2)
+            mats = [
+                SegmentMatrices(M=states[j].M, K=states[j].K, P=-(states[j].M @ acc_s[i]), T=states[j].T, label=states[j].label)
+                for i, j in enumerate(range(p0, p1 + 1))
+            ]
+            base_z, base_v = spline(out_t), spline(out_t, 1)
+            w0, wv0 = z_now - spline(times_p[0]), v_now - spline(times_p[0], 1)
+        else:
+            mats = [
+                SegmentMatrices(M=states[j].M, K=states[j].K, P=states[j].P, T=states[j].T, label=states[j].label)
+                for j in range(p0, p1 + 1)
+            ]
+            base_z = np.zeros((len(out_t), n))
+            base_v = np.zeros_like(base_z)
+            w0, wv0 = z_now, v_now
+        callback = None
+        if bar is not None:
+            def callback(done: int, total: int) -> None:
+                bar.update(1)
+        response = integrate(_States(times_p, mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, progress=callback, **opts)
+        z[sl] = base_z + response.z
+        zdot[sl] = base_v + response.zdot
+        z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
+        if p1 - p0 >= 2:
+            z_static[sl] = CubicSpline(times_p, z_grav[p0 : p1 + 1], axis=0)(out_t)
+        else:
+            frac = (out_t - times_p[0]) / (times_p[-1] - times_p[0])
+            z_static[sl] = z_grav[p0] + frac[:, None] * (z_grav[p1] - z_grav[p0])
+        omegas.append(response.omega)
+        steps += response.stats.steps
+        eig += response.stats.eigensolves
+        fac += response.stats.factorizations
+        last_options = dict(response.options)
+    if bar is not None:
+        bar.close()
+    omega = np.vstack(omegas)
+    stats = SolverStats(
+        steps=steps,
+        factorizations=fac + len(idx),
+        eigensolves=eig,
+        wall_time_s=_time.perf_counter() - start,
+        success=True,
+        message=(
+            f"KED {solver}: {len(idx) - 1} segments in {len(pieces)} piece(s), {structure.n_dof} DOF "
+            f"({states[0].T.shape[1]} free), "
+            f"structure {build_time:.3f} s"
+        ),
+    )
+    return KedRun(
+        structure=structure,
+        rigid=rigid,
+        segment_index=idx,
+        time=grid,
+        z=z,
+        zdot=zdot,
+        z_static=z_static,
+        omega=omega,
+        options={
+            "flexible": list(structure.flexible_members + structure.flexible_cylinders),
+            "solver": solver,
+            "initial_state": initial_state,
+            "n_segments": len(idx) - 1,
+            "split": split,
+            "load": load,
+            "acceleration_jumps_s": [float(grid[i]) for i in jumps],
+            **{k: v for k, v in last_options.items() if k not in ("hold", "load")},
+        },
+        stats=stats,
+    )
+
+
+def point_displacements(structure: InstantaneousStructure, q: FloatArray, z: FloatArray, point: str) -> FloatArray:
+    """Elastic displacement (n_t, 2) m of a named point (its first carrier), from ``z``."""
+    a = structure.point_att[point]
+    if a < 0:
+        return np.zeros((len(q), 2))
+    return _attachment_displacements(structure, q, z, a)
+
+
+def _attachment_displacements(structure: InstantaneousStructure, q: FloatArray, z: FloatArray, a: int) -> FloatArray:
+    host = structure.att.host[a]
+    if host[0] < 0:
+        return np.zeros((len(q), 2))
+    body = int(structure.att.body[a])
+    off = structure.att.offset[a]
+    theta = q[:, 3 * body + 2]
+    c, s = np.cos(theta), np.sin(theta)
+    rx = c * off[0] - s * off[1]
+    ry = s * off[0] + c * off[1]
+    u = z[:, host[0]] - ry * z[:, host[2]]
+    v = z[:, host[1]] + rx * z[:, host[2]]
+    return np.stack([u, v], axis=1)
+
+
+def cylinder_elastic(run: KedRun) -> dict[str, tuple[FloatArray, FloatArray]]:
+    """Per flexible cylinder: (elongation m, spring force N, tension positive), each (n_t,)."""
+    st, rigid = run.structure, run.rigid
+    out = {}
+    for i, cyl in enumerate(st.cyl_flex):
+        base = rigid.point_position(cyl.base, cyl.base_body)
+        rod = rigid.point_position(cyl.rod_end, cyl.rod_body)
+        axis = rod - base
+        length = np.linalg.norm(axis, axis=1)
+        e = axis / length[:, None]
+        ub = _attachment_displacements(st, rigid.q, run.z, int(st.cyl_flex_base[i]))
+        ur = _attachment_displacements(st, rigid.q, run.z, int(st.cyl_flex_rod[i]))
+        elong = np.sum(e * (ur - ub), axis=1)
+        k = np.asarray(cyl.stiffness(length), dtype=float)
+        out[cyl.name] = (elong, k * elong)
+    return out
+
+
+def to_result(run: KedRun) -> SimulationResult:
+    """Flatten a `KedRun` into a `SimulationResult` (method ``"ked"``; signals in the module
+    docstring)."""
+    st, rigid = run.structure, run.rigid
+    mech = st.mechanism
+    signals: dict[str, FloatArray] = {}
+    units: dict[str, str] = {}
+    for point in mech.points:
+        r = rigid.point_position(point)
+        d = point_displacements(st, rigid.q, run.z, point)
+        ds = point_displacements(st, rigid.q, run.z_static, point)
+        signals[f"point:{point}"] = r + d
+        signals[f"rigid_point:{point}"] = r
+        signals[f"deviation:{point}"] = d
+        signals[f"static_deviation:{point}"] = ds
+        signals[f"dynamic_deviation:{point}"] = d - ds
+        for kind in ("point", "rigid_point", "deviation", "static_deviation", "dynamic_deviation"):
+            units[f"{kind}:{point}"] = "m"
+    elastic = cylinder_elastic(run)
+    for c in mech.cylinders:
+        L = rigid.cylinder_length(c.name)
+        if c.name in elastic:
+            elong, F = elastic[c.name]
+            L = L + elong
+        else:
+            F = rigid.cylinder_force(c.name)
+        signals[f"cylinder_length:{c.name}"] = L
+        signals[f"cylinder_force:{c.name}"] = F
+        signals[f"cylinder_pressure:{c.name}"] = np.where(F < 0, -F / c.piston_area, F / c.annulus_area)
+        units.update({f"cylinder_length:{c.name}": "m", f"cylinder_force:{c.name}": "N", f"cylinder_pressure:{c.name}": "Pa"})
+    if len(st.el_nodes):
+        forces = element_section_forces(st, rigid.q, run.z)  # (n_t, n_el, 6)
+        for member in st.flexible_members:
+            sel = np.array([m == member for m in st.el_member])
+            section = st.el_section[int(np.flatnonzero(sel)[0])]
+            f = forces[:, sel, :].reshape(len(run.time), -1, 2, 3)
+            vm = section_stresses(section, f).max_von_mises  # (n_t, n_el_m, 2)
+            signals[f"stress_vm_max:{member}"] = vm.reshape(len(run.time), -1).max(axis=1)
+            units[f"stress_vm_max:{member}"] = "Pa"
+    # frequencies: each output sample takes its segment's structure
+    seg_t = run.time[run.segment_index]
+    seg_of = np.clip(np.searchsorted(seg_t, run.time, side="right") - 1, 0, len(seg_t) - 2)
+    n_freq = min(run.omega.shape[1], 6)
+    for k in range(n_freq):
+        signals[f"frequency:{k + 1}"] = run.omega[seg_of, k] / (2 * np.pi)
+        units[f"frequency:{k + 1}"] = "Hz"
+    meta = {
+        "model": mech.name,
+        "case": rigid.case.name,
+        "end_effector": rigid.case.end_effector,
+        "method": "ked",
+        "n_dof": st.n_dof,
+        "flexible_members": list(st.flexible_members),
+        "flexible_cylinders": list(st.flexible_cylinders),
+        "rigid_cylinders": list(st.rigid_cylinders),
+        **run.options,
+    }
+    return SimulationResult(method="ked", time=run.time, signals=signals, units=units, meta=meta, stats=run.stats)
+
+
+def simulate_ked(
+    mechanism: Mechanism,
+    case: str | LoadCase | None = None,
+    *,
+    flexible: str | Sequence[str] = "all",
+    solver: str = "modal",
+    initial_state: Literal["static", "undeformed"] = "static",
+    n_segments: int | None = None,
+    split: Split = "quasi-static",
+    load: Literal["constant", "linear"] = "linear",
+    rigid: RigidMotion | None = None,
+    n_frequencies: int = 6,
+    progress: bool = False,
+    **solver_options: Any,
+) -> SimulationResult:
+    """Kineto-elastodynamic (KED) response of a planar mechanism in a load case.
+
+    Parameters
+    ----------
+    mechanism, case
+        The model and the load case (name, object, or ``None`` for the only one).
+    flexible
+        Which parts are flexible: ``"all"`` (beam members and cylinders), ``"cylinders"``,
+        ``"links"`` (beam members), or names of beam members and cylinders. The others are rigid.
+    solver
+        ``"modal"`` (modal superposition, piecewise-exact Duhamel) or ``"newmark"``.
+    initial_state
+        ``"static"``: static equilibrium under the loads at the start (default);
+        ``"undeformed"``: no deformation at the start (the load drops onto the springs).
+    n_segments
+        Number of segments with frozen matrices (default `default_segments`); the boundaries
+        are taken from the rigid grid, so at most its number of intervals.
+    split
+        ``"quasi-static"`` (default) or ``"none"`` (plain recursion on z); see the module notes.
+    load
+        Load rule within a segment: ``"linear"`` (default) or ``"constant"`` (the seed's).
+    rigid
+        A precomputed `RigidMotion` of the same mechanism and case (reused across flexibility
+        choices); its time grid is the output grid.
+    n_frequencies
+        Natural frequencies reported (``frequency:<k>``, at most 6).
+    progress
+        Show a tqdm progress bar.
+    **solver_options
+        Passed to the integrator (``n_modes``, ``damping_ratio``, ``static_correction``,
+        ``substeps``...).
+
+    Returns
+    -------
+    SimulationResult
+        Method ``"ked"``; signals in the module docstring.
+    """
+    run = run_ked(
+        mechanism,
+        case,
+        flexible=flexible,
+        solver=solver,
+        initial_state=initial_state,
+        n_segments=n_segments,
+        split=split,
+        load=load,
+        rigid=rigid,
+        n_frequencies=n_frequencies,
+        progress=progress,
+        **solver_options,
+    )
+    return to_result(run)

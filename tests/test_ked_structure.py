@@ -1,0 +1,211 @@
+"""KED of planar mechanisms: the instantaneous structure, its loads, and simulate_ked.
+
+Independent references: the rigid inverse dynamics (a statically determinate structure must
+carry the rigid model's cylinder forces in its quasi-static response, inertial loads included),
+beam statics by hand, the undeformed-start dynamic amplification, and convergence of the plain
+seed recursion to the split one."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from flexdyn.errors import ModelError
+from flexdyn.ked import SegmentMatrices, integrate
+from flexdyn.ked.simulate import acceleration_jumps, run_ked, simulate_ked
+from flexdyn.ked.structure import build_structure, resolve_flexible
+from flexdyn.model.mechanism_loader import load_mechanism
+from flexdyn.rigid import solve_rigid_motion
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def forging():
+    mech = load_mechanism(EXAMPLES / "forging_dds.toml")
+    return mech, solve_rigid_motion(mech, "lifting")
+
+
+@pytest.fixture(scope="module")
+def boom():
+    mech = load_mechanism(EXAMPLES / "hydraulic_boom.toml")
+    return mech, solve_rigid_motion(mech, "lifting")
+
+
+def _spring_forces(structure, state, q, z):
+    idx = np.arange(len(structure.att.body))
+    host, G = structure._G(q, idx)
+    pos = structure.point_positions_of(q, idx)
+    B, hosts, _, _ = structure._axial_rows(pos, host, G, structure.cyl_flex_base, structure.cyl_flex_rod)
+    out = {}
+    for i, c in enumerate(structure.cyl_flex):
+        ok = hosts[i] >= 0
+        out[c.name] = state.cylinder_stiffness[i] * (B[i][ok] @ z[hosts[i][ok]])
+    return out
+
+
+@pytest.mark.parametrize("flexible, tol", [("cylinders", 1e-12), ("all", 1e-5)])
+def test_quasi_static_spring_forces_equal_the_rigid_inverse_dynamics(forging, flexible: str, tol: float) -> None:
+    """The locked forging mechanism is statically determinate, so the quasi-static response
+    K^-1 P to gravity plus the d'Alembert loads of the lift (rotational terms included) must put
+    exactly the rigid model's forces into the three cylinders. With rigid bodies only the two
+    models hold the same masses: round-off. With the members as beams, their consistent mass
+    lacks the section rotary inertia rho I L the rigid model counts: a few 1e-6."""
+    mech, rigid = forging
+    structure = build_structure(mech, rigid.case, flexible)
+    worst = 0.0
+    for k in (0, 37, 120, 200, 311, len(rigid.time) - 1):
+        st = structure.state(rigid.q[k], rigid.qd[k], rigid.qdd[k], float(rigid.time[k]))
+        Kr = st.T.T @ st.K @ st.T
+        z = st.T @ np.linalg.solve(Kr, st.T.T @ st.P)
+        scale = abs(rigid.cylinder_force("c1")[k])
+        for name, F in _spring_forces(structure, st, rigid.q[k], z).items():
+            worst = max(worst, abs(F - rigid.cylinder_force(name)[k]) / scale)
+    assert worst <= tol
+
+
+def test_structure_is_held_symmetric_and_definite(forging, boom) -> None:
+    for mech, rigid in (forging, boom):
+        for flexible in ("all", "cylinders", "links"):
+            structure = build_structure(mech, rigid.case, flexible)
+            st = structure.state(rigid.q[10], rigid.qd[10], rigid.qdd[10], float(rigid.time[10]))
+            assert np.allclose(st.M, st.M.T, atol=1e-9 * np.abs(st.M).max())
+            assert np.allclose(st.K, st.K.T, atol=1e-9 * np.abs(st.K).max())
+            mats = SegmentMatrices(M=st.M, K=st.K, P=st.P, T=st.T)
+            Mr, Kr, T = mats.reduced()
+            assert T is not None and np.allclose(T.T @ T, np.eye(T.shape[1]), atol=1e-12)
+            # T spans exactly the admissible motions: C T = 0 for the constraint rows
+            idx = np.arange(len(structure.att.body))
+            host, G = structure._G(rigid.q[10], idx)
+            C = structure.constraint_rows(structure.point_positions_of(rigid.q[10], idx), host, G)
+            assert np.max(np.abs(C @ T)) <= 1e-10 * max(1.0, np.abs(C).max())
+            lam = sla.eigh(Kr, Mr, eigvals_only=True)
+            assert lam[0] > 1e-12 * lam[-1]  # no rigid-body (mechanism) mode left
+
+
+def test_boom_stress_and_cylinder_force_at_rest_by_hand() -> None:
+    """Holding the boom at rest (arm horizontal): the cylinder carries the rigid model's force
+    and the arm's largest stress, at the cylinder eye C on the O side, is
+    |N|/A + M_C c / I with M_C = m_payload g L_CT + rho A g L_CT^2 / 2 and N the cylinder force's
+    component along the arm."""
+    mech = load_mechanism(EXAMPLES / "hydraulic_boom.toml")
+    r = simulate_ked(mech, "holding", flexible="all")
+    rigid = solve_rigid_motion(mech, "holding")
+    F = r["cylinder_force:lift"]
+    assert np.allclose(F, rigid.cylinder_force("lift"), rtol=1e-9)
+    arm = mech.body("arm")
+    sec, rho, g = arm.section, arm.material.rho, 9.81
+    L_ct = 2.5
+    M_c = 500.0 * g * L_ct + rho * sec.A * g * L_ct**2 / 2
+    N = abs(F[0]) * 0.9 / np.hypot(0.9, 0.9)
+    sigma = N / sec.A + M_c * 0.15 / sec.Iz
+    assert np.allclose(r["stress_vm_max:arm"], sigma, rtol=1e-3)
+    # static start, at rest: the deviation is the static sag and nothing moves
+    dev = r["deviation:T"]
+    assert np.allclose(dev, r["static_deviation:T"], rtol=0, atol=1e-9 * np.abs(dev).max())
+    assert np.max(np.abs(r["dynamic_deviation:T"])) <= 1e-9 * np.abs(dev).max()
+    assert dev[0, 1] < 0  # it sags
+
+
+def test_undeformed_start_rings_about_the_static_sag() -> None:
+    """Released undeformed at rest, the held boom (one flexible DOF when only the cylinder is
+    flexible) swings between 0 and twice its static sag: dynamic amplification 2."""
+    mech = load_mechanism(EXAMPLES / "hydraulic_boom.toml")
+    r = simulate_ked(mech, "holding", flexible="cylinders", initial_state="undeformed")
+    sag = r["static_deviation:T"][:, 1]
+    dev = r["deviation:T"][:, 1]
+    assert dev[0] == pytest.approx(0.0, abs=1e-15)
+    # 1 s at f = 14.8 Hz: the sampled extremes reach within (pi f dt)^2/2 of the exact ones
+    f = float(r["frequency:1"][0])
+    dt = float(r.time[1] - r.time[0])
+    assert np.min(dev) / sag[0] == pytest.approx(2.0, abs=2 * (np.pi * f * dt) ** 2 / 2 + 1e-9)
+
+
+def test_split_and_plain_recursions_converge_to_one_solution(boom) -> None:
+    """The quasi-static split is the same equation: with the segments at the rigid grid the
+    plain seed recursion agrees with it; with 40 segments the split is already converged
+    (against 400) while the plain recursion is not."""
+    mech, rigid = boom
+    point = rigid.case.end_effector
+
+    def dyn(**kw):
+        return simulate_ked(mech, "lifting", flexible="all", rigid=rigid, **kw)[f"dynamic_deviation:{point}"]
+
+    split40, split400 = dyn(n_segments=40), dyn(n_segments=400)
+    plain40, plain400 = dyn(n_segments=40, split="none"), dyn(n_segments=400, split="none")
+    amp = np.max(np.abs(split400))
+    assert np.max(np.abs(split40 - split400)) <= 1e-3 * amp
+    assert np.max(np.abs(plain400 - split400)) <= 0.05 * amp
+    assert np.max(np.abs(plain40 - split400)) > 5 * np.max(np.abs(plain400 - split400))
+
+
+def test_acceleration_jumps_are_found_and_cut(boom) -> None:
+    mech, rigid = boom
+    jumps = acceleration_jumps(rigid.qdd)
+    # the sine ramp stops at t = 3 s: one jump, between 3.00 and 3.01 s
+    assert len(jumps) == 1 and rigid.time[jumps[0]] == pytest.approx(3.0, abs=0.011)
+    run = run_ked(mech, "lifting", flexible="cylinders", rigid=rigid)
+    assert run.options["acceleration_jumps_s"] == [pytest.approx(float(rigid.time[jumps[0]]))]
+
+
+def test_flexibility_choices_and_their_errors(forging) -> None:
+    mech, _ = forging
+    assert resolve_flexible(mech, "all") == (("lazy_arm", "linkage"), ("c1", "c2", "c3"))
+    assert resolve_flexible(mech, "cylinders") == ((), ("c1", "c2", "c3"))
+    assert resolve_flexible(mech, "links") == (("lazy_arm", "linkage"), ())
+    assert resolve_flexible(mech, "c1, linkage") == (("linkage",), ("c1",))
+    with pytest.raises(ModelError, match="rigid body"):
+        resolve_flexible(mech, ["carrier"])
+    with pytest.raises(ModelError, match="neither a beam member"):
+        resolve_flexible(mech, ["c9"])
+    fourbar = load_mechanism(EXAMPLES / "fourbar.toml")
+    with pytest.raises(ModelError, match="nothing"):
+        resolve_flexible(fourbar, "cylinders")
+
+
+def test_by_member_effects_and_natural_frequencies(forging) -> None:
+    """Flexible cylinders lower the forging's first frequency far more than flexible links (the
+    oil columns are ~10x softer than the linkage, FORGING.md), and they give the larger share of
+    the tong's deviation."""
+    mech, rigid = forging
+    res = {f: simulate_ked(mech, "lifting", flexible=f, rigid=rigid, n_segments=20) for f in ("all", "cylinders", "links")}
+    f1 = {k: float(np.min(v["frequency:1"])) for k, v in res.items()}
+    assert f1["all"] < f1["cylinders"] < f1["links"]
+    dev = {k: float(np.max(np.linalg.norm(v["deviation:A"], axis=1))) for k, v in res.items()}
+    assert dev["cylinders"] > 5 * dev["links"]
+    # "all" is about the sum of its parts: within their coupling
+    assert dev["all"] == pytest.approx(dev["cylinders"] + dev["links"], rel=0.1)
+
+
+def test_driven_pin_holds_the_crank() -> None:
+    mech = load_mechanism(EXAMPLES / "fourbar.toml")
+    r = simulate_ked(mech, None, flexible="all", n_segments=20)
+    assert np.all(r["frequency:1"] > 50.0)  # no mechanism mode: the motor holds the crank
+    assert np.all(np.isfinite(r["deviation:P"]))
+
+
+def test_constraint_basis_integration_matches_reduced_coordinates() -> None:
+    """A constant constraint basis T: integrating (M, K, P, T) in the full coordinates equals
+    integrating the reduced system and mapping back, for both solvers."""
+    rng = np.random.default_rng(2)
+    n = 5
+    A = rng.standard_normal((n, n))
+    M = A @ A.T + n * np.eye(n)
+    B = rng.standard_normal((n, n))
+    K = (B @ B.T + n * np.eye(n)) * 100
+    P = rng.standard_normal(n)
+    T = np.linalg.qr(rng.standard_normal((n, 3)))[0]
+    from flexdyn.ked import ConstantSystem, SegmentSequence
+
+    times = np.linspace(0, 1, 11)
+    full = SegmentSequence(times=times, segments=[SegmentMatrices(M=M, K=K, P=P, T=T)] * 10)
+    red = ConstantSystem(M=T.T @ M @ T, K=T.T @ K @ T, load=T.T @ P)
+    for solver, opts in (("modal", {}), ("newmark", {"substeps": 5})):
+        a = integrate(full, times, "undeformed", solver=solver, **opts)
+        b = integrate(red, times, "undeformed", solver=solver, **opts)
+        assert np.allclose(a.z, b.z @ T.T, rtol=0, atol=1e-12 * np.abs(a.z).max())
+        s = integrate(full, times, "static", solver=solver, **opts)
+        assert np.allclose(s.z, s.z[0], rtol=0, atol=1e-12 * np.abs(s.z).max())
