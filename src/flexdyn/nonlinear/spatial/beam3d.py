@@ -41,11 +41,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.nonlinear.spatial.rotations import (
+    apply_jacobians,
+    apply_left_jacobian,
+    cross_rows,
     exp_so3,
-    left_jacobian_inv,
     log_so3,
-    right_jacobian,
-    right_jacobian_inv,
 )
 
 FloatArray = NDArray[np.float64]
@@ -109,10 +109,12 @@ def forces_from_resultants(k: ElementKinematics, n_res: FloatArray, m_res: Float
     fx2 = np.einsum("nij,nj->ni", k.Rm, n_res)
     f[:, 0:3] = -fx2
     f[:, 6:9] = fx2
-    g_m = np.cross(n_res, k.y)
-    g_psi = 0.5 * np.einsum("nji,nj->ni", right_jacobian(0.5 * k.psi), g_m) + m_res
-    f[:, 3:6] = np.einsum("nij,nj->ni", k.E, g_m) - np.einsum("nji,nj->ni", left_jacobian_inv(k.psi), g_psi)
-    f[:, 9:12] = np.einsum("nji,nj->ni", right_jacobian_inv(k.psi), g_psi)
+    g_m = cross_rows(n_res, k.y)
+    g_psi = 0.5 * apply_left_jacobian(0.5 * k.psi, g_m) + m_res
+    # Jl^-1(psi)^T g = Jr^-1(psi) g and Jr^-1(psi)^T g = Jl^-1(psi) g
+    jr_inv_g, jl_inv_g = apply_jacobians(k.psi, g_psi)
+    f[:, 3:6] = np.einsum("nij,nj->ni", k.E, g_m) - jr_inv_g
+    f[:, 9:12] = jl_inv_g
     return f
 
 

@@ -14,8 +14,9 @@ constant ``M`` in the velocity coordinates ``v = [xdot, W]``. One step ``h`` fro
 ``gamma = 1/2 + alpha_f - alpha_m``, ``beta = (gamma + 1/2)^2 / 4``: second order, with
 high-frequency dissipation set by ``rho_inf`` (1: none).
 
-Newton on ``(vdot_{n+1}, lam_{n+1})`` with the iteration matrix ``[[S, G^T], [G, 0]]``,
-``S = M + gamma' C + beta' K``, ``gamma' = h gamma c``, ``beta' = h^2 beta c``,
+Newton on ``(vdot_{n+1}, lam_{n+1})`` with the iteration matrix ``[[S, G^T], [G T, 0]]``,
+``S = M + gamma' C + beta' K T`` (``T`` the tangent operator of the step's increment, so that
+convergence stays quadratic when the nodes turn by ``h |W|`` per step), ``gamma' = h gamma c``, ``beta' = h^2 beta c``,
 ``c = (1 - alpha_f)/(1 - alpha_m)``; the constraint rows are divided by ``beta'`` (Bottasso,
 Bauchau & Cardona 2007) so the matrix stays well conditioned for small ``h``. The matrix is
 factorised (sparse LU, SuperLU: the matrix is banded along the beams, and this avoids
@@ -43,6 +44,11 @@ from flexdyn.results import SolverStats
 
 FloatArray = NDArray[np.float64]
 
+# refresh the iteration matrix when an iteration reduces the increment by less than this factor
+CONTRACTION_LIMIT = 0.05
+# Newton also requires |d lam| <= LAMBDA_REL_TOL max|lam| (joint torques are read from lam)
+LAMBDA_REL_TOL = 1e-6
+
 __all__ = ["Trajectory3D", "integrate_system", "consistent_accelerations"]
 
 
@@ -66,6 +72,9 @@ class _State:
     vdot: FloatArray
     a: FloatArray
     lam: FloatArray
+    h_prev: float = 0.0
+    vdot_prev: FloatArray | None = None
+    lam_prev: FloatArray | None = None
 
 
 @dataclass(slots=True)
@@ -209,8 +218,14 @@ def _step(
     bp = h * h * bet * c
     M = system.mass
     scale = system.dof_scale
-    vdot1 = s.vdot.copy()
-    lam = s.lam.copy()
+    if s.vdot_prev is not None and s.lam_prev is not None and s.h_prev > 0:
+        # linear extrapolation of the accelerations and multipliers from the last two steps
+        ratio = h / s.h_prev
+        vdot1 = s.vdot + ratio * (s.vdot - s.vdot_prev)
+        lam = s.lam + ratio * (s.lam - s.lam_prev)
+    else:
+        vdot1 = s.vdot.copy()
+        lam = s.lam.copy()
     a_base = (af * s.vdot - am * s.a) / (1.0 - am)
     v_base = s.v + h * (1.0 - gam) * s.a
     dq_base = h * s.v + h * h * (0.5 - bet) * s.a
@@ -222,7 +237,8 @@ def _step(
     rhs = np.zeros(n + m)
     for it in range(max_it):
         a1 = a_base + c * vdot1
-        q1 = system.integrate(s.q, dq_base + h * h * bet * a1)
+        dq = dq_base + h * h * bet * a1
+        q1 = system.integrate(s.q, dq)
         v1 = v_base + h * gam * a1
         need_tangent = lu is None
         r, g, G, K, C = system.evaluate(q1, v1, vdot1, lam, t1, tangent=need_tangent)
@@ -236,9 +252,10 @@ def _step(
         if need_tangent:
             assert K is not None and C is not None
             A = np.zeros((n + m, n + m))
-            A[:n, :n] = M + gp * C + bp * K
+            # K and G act on configuration changes; dq enters through the tangent operator T(dq)
+            A[:n, :n] = M + gp * C + bp * system.times_tangent_operator(K, dq)
             A[:n, n:] = G.T
-            A[n:, :n] = G
+            A[n:, :n] = system.times_tangent_operator(G, dq)
             try:
                 lu = spla.splu(sp.csc_matrix(A))
             except (ValueError, RuntimeError):
@@ -249,6 +266,11 @@ def _step(
         vdot1 = vdot1 + sol[:n]
         lam = lam + sol[n:]
         err = float(np.max(np.abs(sol[:n]) * bp / scale)) if n else 0.0
+        if m:
+            # the multipliers converge more slowly than the configuration in the index-3 form:
+            # their increment must also be small, relative to the largest multiplier
+            lam_err = float(np.max(np.abs(sol[n:])) / max(float(np.max(np.abs(lam))), 1e-300))
+            err = max(err, lam_err * tol / LAMBDA_REL_TOL)
         if not math.isfinite(err):
             raise _NewtonFailure("non-finite increment", last_res, int(np.argmax(np.abs(rhs))))
         if err <= tol:
@@ -259,8 +281,8 @@ def _step(
             cache.age += 1
             if it >= 4:
                 cache.lu = None  # slow convergence: a fresh tangent for the next step
-            return _State(t=t1, q=q1, v=v1, vdot=vdot1, a=a1, lam=lam)
-        if it >= 1 and err > 0.25 * prev_err:
+            return _State(t=t1, q=q1, v=v1, vdot=vdot1, a=a1, lam=lam, h_prev=h, vdot_prev=s.vdot, lam_prev=s.lam)
+        if it >= 1 and err > CONTRACTION_LIMIT * prev_err:
             lu = cache.lu = None  # poor contraction: refresh the tangent
         prev_err = err
     raise _NewtonFailure(f"{max_it} iterations, last scaled increment {prev_err:.2e}", last_res,

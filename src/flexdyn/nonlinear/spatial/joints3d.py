@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.nonlinear.signals import Signal
-from flexdyn.nonlinear.spatial.rotations import hat, left_jacobian_inv, log_so3, right_jacobian_inv
+from flexdyn.nonlinear.spatial.rotations import cross_rows, hat, left_jacobian_inv, log_so3, right_jacobian_inv
 
 FloatArray = NDArray[np.float64]
 
@@ -189,63 +189,70 @@ class JointSet:
         self.valid = valid
         self.hat_da = hat(self.d_a)
         self.hat_db = hat(self.d_b)
+        self.has_offsets = bool(np.any(self.d_a != 0.0) or np.any(self.d_b != 0.0))
+        self.any_clamp = bool(np.any(self.clamp))
+        self.any_ground = bool(np.any(self.ia == n_nodes))
+        # rotation rows l^T Q r: left vectors in a's frame, right vectors in b's frame
+        self.left = np.stack((self.u_a, self.w_a, self.w_a), axis=1)
+        self.right = np.stack((self.n_b, self.n_b, self.u_b), axis=1)
+        # where each entry of the padded (J, 6, 12) Jacobian blocks goes in the padded G
+        n_tan = 6 * n_nodes
+        cols = np.concatenate((6 * self.ia[:, None] + np.arange(6), 6 * self.ib[:, None] + np.arange(6)), axis=1)
+        cols = np.where(cols >= n_tan, n_tan + (cols - n_tan) % 6, cols)  # ground -> dummy columns
+        rows = 6 * np.arange(J)[:, None] + np.arange(6)[None, :]
+        self.flat_index = (rows[:, :, None] * (n_tan + 6) + cols[:, None, :]).ravel()
+        self.valid_rows = np.flatnonzero(valid.ravel())
 
     def evaluate(self, x: FloatArray, R: FloatArray, t: float) -> tuple[FloatArray, FloatArray]:
-        """Values (n_con,) and Jacobian (n_con, 6 n_nodes)."""
+        """Values (n_con,) and Jacobian (n_con, 6 n_nodes).
+
+        With ``Q = R_a^T R_b`` every rotation row is ``l^T Q r`` for a vector ``l`` fixed in ``a``
+        and ``r`` fixed in ``b`` (``(u_a, n_b)``, ``(w_a, n_b)`` and, for a prescribed angle,
+        ``(cos(phi) w_a - sin(phi) u_a, u_b)``); its Jacobian is ``l x (Q r)`` on ``theta_a`` and
+        ``-(Q^T l) x r`` on ``theta_b``.
+        """
         J = len(self.joints)
         n_tan = 6 * self.n_nodes
         if J == 0:
             return np.zeros(0), np.zeros((0, n_tan))
+        xa, Ra = self._node_states(x, R, self.ia)
+        xb, Rb = x[self.ib], R[self.ib]
+        blocks = np.zeros((J, 6, 12))  # [Ja | Jb]
+        g = np.empty((J, 6))
+        g[:, 0:3] = xb - xa
+        blocks[:, 0:3, 0:3] = -np.eye(3)
+        blocks[:, 0:3, 6:9] = np.eye(3)
+        if self.has_offsets:
+            g[:, 0:3] += np.einsum("nij,nj->ni", Rb, self.d_b) - np.einsum("nij,nj->ni", Ra, self.d_a)
+            blocks[:, 0:3, 3:6] = Ra @ self.hat_da
+            blocks[:, 0:3, 9:12] = -Rb @ self.hat_db
+        Q = np.einsum("nji,njk->nik", Ra, Rb)
+        phi = np.zeros(J)
+        for k in self.driven:
+            sig = self.joints[k].signal
+            assert sig is not None
+            phi[k] = sig(t)[0]
+        left = self.left.copy()
+        left[:, 2, :] = np.cos(phi)[:, None] * self.w_a - np.sin(phi)[:, None] * self.u_a
+        QR = np.einsum("nij,nkj->nki", Q, self.right)
+        g[:, 3:6] = np.einsum("nki,nki->nk", left, QR)
+        QtL = np.einsum("nji,nkj->nki", Q, left)
+        blocks[:, 3:6, 3:6] = cross_rows(left, QR)
+        blocks[:, 3:6, 9:12] = -cross_rows(QtL, self.right)
+        if self.any_clamp:
+            c = self.clamp
+            e = log_so3(np.einsum("nji,njk->nik", self.C[c], Q[c]))
+            g[c, 3:6] = e
+            blocks[c, 3:6, 3:6] = -left_jacobian_inv(e) @ np.transpose(self.C[c], (0, 2, 1))
+            blocks[c, 3:6, 9:12] = right_jacobian_inv(e)
+        G = np.zeros(6 * J * (n_tan + 6))
+        G[self.flat_index] = blocks.ravel()
+        return g[self.valid], G.reshape(6 * J, n_tan + 6)[self.valid_rows, :n_tan]
+
+    def _node_states(self, x: FloatArray, R: FloatArray, idx: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+        """States of the nodes ``idx``, ground (index ``n_nodes``) being x = 0, R = I."""
+        if not self.any_ground:
+            return x[idx], R[idx]
         X = np.concatenate((x, np.zeros((1, 3))))
         RR = np.concatenate((R, np.eye(3)[None]))
-        xa, Ra, xb, Rb = X[self.ia], RR[self.ia], X[self.ib], RR[self.ib]
-        g = np.zeros((J, 6))
-        Ja = np.zeros((J, 6, 6))
-        Jb = np.zeros((J, 6, 6))
-        g[:, 0:3] = xb + np.einsum("nij,nj->ni", Rb, self.d_b) - xa - np.einsum("nij,nj->ni", Ra, self.d_a)
-        Jb[:, 0:3, 0:3] = np.eye(3)
-        Ja[:, 0:3, 0:3] = -np.eye(3)
-        Jb[:, 0:3, 3:6] = -Rb @ self.hat_db
-        Ja[:, 0:3, 3:6] = Ra @ self.hat_da
-        rev = ~self.clamp
-        if np.any(self.clamp):
-            c = self.clamp
-            rel = np.einsum("nji,njk->nik", self.C[c], np.einsum("nji,njk->nik", Ra[c], Rb[c]))
-            e = log_so3(rel)
-            g[c, 3:6] = e
-            Jb[c, 3:6, 3:6] = right_jacobian_inv(e)
-            Ja[c, 3:6, 3:6] = -left_jacobian_inv(e) @ np.transpose(self.C[c], (0, 2, 1))
-        if np.any(rev):
-            Ra_, Rb_ = Ra[rev], Rb[rev]
-            nb = np.einsum("nij,nj->ni", Rb_, self.n_b[rev])
-            nb_in_a = np.einsum("nji,nj->ni", Ra_, nb)
-            ua = np.einsum("nij,nj->ni", Ra_, self.u_a[rev])
-            wa = np.einsum("nij,nj->ni", Ra_, self.w_a[rev])
-            ub = np.einsum("nij,nj->ni", Rb_, self.u_b[rev])
-            g[rev, 3] = np.sum(ua * nb, axis=1)
-            g[rev, 4] = np.sum(wa * nb, axis=1)
-            Ja[rev, 3, 3:6] = -_cross_rows(nb_in_a, self.u_a[rev])
-            Ja[rev, 4, 3:6] = -_cross_rows(nb_in_a, self.w_a[rev])
-            Jb[rev, 3, 3:6] = -_cross_rows(np.einsum("nji,nj->ni", Rb_, ua), self.n_b[rev])
-            Jb[rev, 4, 3:6] = -_cross_rows(np.einsum("nji,nj->ni", Rb_, wa), self.n_b[rev])
-            if self.driven:
-                phi = np.zeros(J)
-                for k in self.driven:
-                    sig = self.joints[k].signal
-                    assert sig is not None
-                    phi[k] = sig(t)[0]
-                cphi, sphi = np.cos(phi[rev]), np.sin(phi[rev])
-                ub_in_a = np.einsum("nji,nj->ni", Ra_, ub)
-                g[rev, 5] = cphi * np.sum(wa * ub, axis=1) - sphi * np.sum(ua * ub, axis=1)
-                Ja[rev, 5, 3:6] = -(cphi[:, None] * _cross_rows(ub_in_a, self.w_a[rev])
-                                    - sphi[:, None] * _cross_rows(ub_in_a, self.u_a[rev]))
-                comb = cphi[:, None] * wa - sphi[:, None] * ua
-                Jb[rev, 5, 3:6] = -_cross_rows(np.einsum("nji,nj->ni", Rb_, comb), self.u_b[rev])
-        G = np.zeros((J, 6, n_tan + 6))
-        cols_a = 6 * np.minimum(self.ia, self.n_nodes)[:, None] + np.arange(6)
-        cols_b = 6 * self.ib[:, None] + np.arange(6)
-        jj = np.arange(J)[:, None, None]
-        rr = np.arange(6)[None, :, None]
-        G[jj, rr, cols_b[:, None, :]] += Jb
-        G[jj, rr, cols_a[:, None, :]] += Ja
-        return g[self.valid], G[self.valid][:, :n_tan]
+        return X[idx], RR[idx]

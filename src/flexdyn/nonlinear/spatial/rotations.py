@@ -31,6 +31,9 @@ __all__ = [
     "matrix_from_quat",
     "quat_multiply",
     "rotation_about",
+    "cross_rows",
+    "apply_jacobians",
+    "apply_left_jacobian",
 ]
 
 _SMALL = 1e-4  # below this angle (rad) the series expansions are used; their error is < 1e-17
@@ -74,14 +77,14 @@ def exp_so3(phi: ArrayLike) -> FloatArray:
     """
     p = np.asarray(phi, dtype=float)
     t2 = np.einsum("...i,...i->...", p, p)
-    t = np.sqrt(t2)
-    small = t < _SMALL
-    ts = np.where(small, 1.0, t)
-    a = np.where(small, 1.0 - t2 / 6.0, np.sin(ts) / ts)
-    b = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(ts)) / (ts * ts))
-    c = 1.0 - b * t2
+    small = t2 < _SMALL * _SMALL
+    t = np.sqrt(np.where(small, 1.0, t2))
+    sn, cs = np.sin(t), np.cos(t)
+    a = np.where(small, 1.0 - t2 / 6.0, sn / t)
+    b = np.where(small, 0.5 - t2 / 24.0, (1.0 - cs) / (t * t))
     R = b[..., None, None] * (p[..., :, None] * p[..., None, :])
     ap = a[..., None] * p
+    c = 1.0 - b * t2
     R[..., 0, 0] += c
     R[..., 1, 1] += c
     R[..., 2, 2] += c
@@ -148,6 +151,30 @@ def left_jacobian_inv(phi: ArrayLike) -> FloatArray:
     d = _inverse_coefficient(p)
     P = hat(p)
     return np.eye(3) - 0.5 * P + d[..., None, None] * (P @ P)
+
+
+def cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Cross products of (..., 3) arrays (cheaper than `numpy.cross` for small batches)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def apply_jacobians(phi: FloatArray, g: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(Jr_inv(phi) g, Jl_inv(phi) g)`` for (n, 3) arrays, without forming the matrices."""
+    d = _inverse_coefficient(phi)[..., None]
+    pg = cross_rows(phi, g)
+    ppg = d * cross_rows(phi, pg)
+    return g + 0.5 * pg + ppg, g - 0.5 * pg + ppg
+
+
+def apply_left_jacobian(phi: FloatArray, g: FloatArray) -> FloatArray:
+    """``Jl(phi) g = Jr(phi)^T g = g + b phi x g + c phi x (phi x g)`` for (n, 3) arrays."""
+    _, _, b, c = _coefficients(phi)
+    pg = cross_rows(phi, g)
+    return g + b[..., None] * pg + c[..., None] * cross_rows(phi, pg)
 
 
 def quat_from_matrix(R: ArrayLike) -> FloatArray:

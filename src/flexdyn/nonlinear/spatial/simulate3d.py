@@ -21,12 +21,15 @@ structure linearised at a configuration with the joints' constraints (prescribed
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from flexdyn.errors import SolverError
 from flexdyn.fem.stress import section_stresses
 from flexdyn.nonlinear.model import AppliedTorque, FlexibleSystem, PrescribedAngle
 from flexdyn.nonlinear.spatial.integrator3d import Trajectory3D, integrate_system
@@ -35,7 +38,75 @@ from flexdyn.results import SimulationResult
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["simulate", "simulate_trajectory", "result_from_trajectory", "natural_frequencies", "System3D"]
+__all__ = [
+    "simulate",
+    "simulate_trajectory",
+    "result_from_trajectory",
+    "natural_frequencies",
+    "static_equilibrium",
+    "System3D",
+]
+
+Start = Literal["undeformed", "static"]
+
+
+def static_equilibrium(
+    model: FlexibleSystem | System3D,
+    *,
+    t: float = 0.0,
+    n_increments: int = 4,
+    tol: float = 1e-10,
+    max_iterations: int = 40,
+) -> tuple[Configuration, FloatArray]:
+    """Static equilibrium under gravity, loads and applied torques at time ``t``, joints at their
+    prescribed angles of time ``t``: ``f_int(q) - f_ext(q, t) + G^T lam = 0``, ``g(q, t) = 0``.
+
+    Newton with the tangent stiffness, the load raised in ``n_increments`` equal steps, each
+    increment limited to 0.2 rad / 0.2 beam lengths. Returns ``(q, lam)``.
+
+    Raises
+    ------
+    SolverError
+        If the tangent is singular (a free joint leaves a mechanism: no static equilibrium) or an
+        increment does not converge; names the load factor, residual and the DOF or joint row.
+    """
+    sys_ = model if isinstance(model, System3D) else System3D(model)
+    q, _ = sys_.initial_state()
+    n, m = sys_.n_tan, sys_.n_con
+    lam = np.zeros(m)
+    for k in range(1, n_increments + 1):
+        factor = k / n_increments
+        for it in range(max_iterations):
+            r = sys_.internal_force(q, None) - factor * sys_.external_force(q, t)
+            g, G = sys_.constraints(q, t)
+            rhs = -np.concatenate((r + G.T @ lam, g))
+            K = sys_.stiffness(q)
+            A = np.zeros((n + m, n + m))
+            A[:n, :n] = K
+            A[:n, n:] = G.T
+            A[n:, :n] = G
+            try:
+                sol = spla.splu(sp.csc_matrix(A)).solve(rhs)
+                if not np.all(np.isfinite(sol)):
+                    raise RuntimeError("non-finite solution")
+            except RuntimeError:
+                i = int(np.argmax(np.abs(rhs)))
+                where = sys_.describe_dof(i) if i < n else sys_.describe_constraint(i - n)
+                raise SolverError("singular static tangent: a free joint or an unsupported body leaves a "
+                                  "mechanism, which has no static equilibrium", time=t, step=k,
+                                  residual=float(np.linalg.norm(rhs)), where=(where,)) from None
+            err = float(np.max(np.abs(sol[:n]) / sys_.dof_scale))
+            damp = min(1.0, 0.2 / err) if err > 0 else 1.0
+            q = sys_.integrate(q, damp * sol[:n])
+            lam = lam + damp * sol[n:]
+            if err < tol:
+                break
+        else:
+            i = int(np.argmax(np.abs(rhs)))
+            where = sys_.describe_dof(i) if i < n else sys_.describe_constraint(i - n)
+            raise SolverError(f"static Newton did not converge at load factor {factor:.3g}", time=t, step=k,
+                              residual=float(np.linalg.norm(rhs)), where=(where,))
+    return q, lam
 
 
 def simulate_trajectory(
@@ -49,10 +120,16 @@ def simulate_trajectory(
     max_halvings: int = 8,
     output_every: int = 1,
     initial_state: tuple[Configuration, FloatArray] | None = None,
+    start: Start = "undeformed",
     system: System3D | None = None,
 ) -> tuple[System3D, Trajectory3D]:
     """Integrate ``model``; return ``(system, trajectory)``. Arguments as in `simulate`."""
     sys_ = system if system is not None else System3D(model)
+    if start not in ("undeformed", "static"):
+        raise ValueError(f"start = {start!r} must be 'undeformed' or 'static'")
+    if initial_state is None and start == "static":
+        q_eq, _ = static_equilibrium(sys_, t=0.0)
+        initial_state = (q_eq, np.zeros(sys_.n_tan))
     traj = integrate_system(
         sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
         max_halvings=max_halvings, output_every=output_every, initial_state=initial_state,
@@ -71,6 +148,7 @@ def simulate(
     max_halvings: int = 8,
     output_every: int = 1,
     initial_state: tuple[Configuration, FloatArray] | None = None,
+    start: Start = "undeformed",
     stations: dict[str, tuple[float, ...]] | None = None,
 ) -> SimulationResult:
     """Simulate the 3D ``model`` to ``t_end`` (s) with step ``dt`` (s).
@@ -84,6 +162,11 @@ def simulate(
         Relative tolerance on the configuration increments (see `integrate_system`).
     initial_state
         ``(q0, v0)``; default: reference pose, at rest.
+    start
+        Without ``initial_state``: ``"undeformed"`` (reference pose, at rest; gravity then
+        makes the structure ring about its static deflection) or ``"static"`` (at rest in the
+        static equilibrium under gravity and loads at t = 0, joints at their initial angles:
+        the physical start of a machine that was standing still).
     stations
         Extra stress stations per beam, ``{beam: (s1, s2, ...)}`` in m from the beam's start; gives
         ``stress_vm:<beam>@<s>`` (Pa) and ``section_force:<beam>@<s>``.
@@ -95,10 +178,11 @@ def simulate(
     """
     sys_, traj = simulate_trajectory(
         model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
-        max_halvings=max_halvings, output_every=output_every, initial_state=initial_state,
+        max_halvings=max_halvings, output_every=output_every, initial_state=initial_state, start=start,
     )
     res = result_from_trajectory(model, sys_, traj, stations=stations)
-    res.meta.update({"dt_s": dt, "rho_inf": rho_inf, "newton_tol": newton_tol})
+    res.meta.update({"dt_s": dt, "rho_inf": rho_inf, "newton_tol": newton_tol,
+                     "start": "given" if initial_state is not None else start})
     return res
 
 

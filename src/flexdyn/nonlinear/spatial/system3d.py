@@ -31,7 +31,7 @@ from flexdyn.fem.frame3d import local_axes
 from flexdyn.nonlinear.model import Anchor, AppliedTorque, FlexibleSystem, PrescribedAngle
 from flexdyn.nonlinear.spatial import beam3d, bodies3d
 from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
-from flexdyn.nonlinear.spatial.rotations import exp_so3, hat
+from flexdyn.nonlinear.spatial.rotations import cross_rows, exp_so3, hat, right_jacobian
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -193,6 +193,8 @@ class System3D:
             self._loads.append((node, d, np.asarray(ld.force, dtype=float), mom, ld.scale))
         pc.raise_if_any()
         self._edofs_flat = self.edofs.ravel()
+        rot = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3, 6)[None, :]
+        self._rot_block_index = (rot[:, :, None] * self.n_tan + rot[:, None, :]).ravel()
         self._flat_k = (self.edofs[:, :, None] * self.n_tan + self.edofs[:, None, :]).ravel()
 
     # ---- description helpers ------------------------------------------------------------
@@ -261,6 +263,16 @@ class System3D:
         """``q o exp(dq)``: positions add, rotations compose ``R exp(dtheta)``."""
         d = dq.reshape(-1, 6)
         return Configuration(q.x + d[:, :3], q.R @ exp_so3(d[:, 3:]))
+
+    def times_tangent_operator(self, A: FloatArray, dq: FloatArray) -> FloatArray:
+        """``A @ T(dq)``: the columns of ``A`` (..., n_tan) mapped through the tangent operator of
+        ``q o exp(dq)``, ``T = blockdiag(I, Jr(dtheta_i))`` (a change of ``dq`` by ``d`` moves the
+        configuration by ``T d`` in the right trivialisation)."""
+        Jr = right_jacobian(dq.reshape(-1, 6)[:, 3:])  # (n_nodes, 3, 3)
+        out = A.copy()
+        cols = A.reshape(A.shape[0], self.n_nodes, 6)
+        out.reshape(A.shape[0], self.n_nodes, 6)[:, :, 3:] = np.einsum("rni,nij->rnj", cols[:, :, 3:], Jr)
+        return out
 
     def rigid_motion_velocity(self, q: Configuration, omega: FloatArray, centre: FloatArray) -> FloatArray:
         """Velocities of a rigid rotation at ``omega`` (rad/s, global) about ``centre`` (m)."""
@@ -339,17 +351,17 @@ class System3D:
         return f
 
     def gyroscopic(self, v: FloatArray, *, tangent: bool) -> tuple[FloatArray, FloatArray | None]:
+        """Gyroscopic forces ``W x (J W)`` (n_tan,) and, with ``tangent``, their derivative (n_tan, n_tan)."""
         W = v.reshape(-1, 6)[:, 3:]
         JW = np.einsum("nij,nj->ni", self.node_inertia, W)
         f = np.zeros((self.n_nodes, 6))
-        f[:, 3:] = np.cross(W, JW)
+        f[:, 3:] = cross_rows(W, JW)
         if not tangent:
             return f.ravel(), None
         blocks = hat(W) @ self.node_inertia - hat(JW)
-        C = np.zeros((self.n_tan, self.n_tan))
-        idx = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3, 6)[None, :]
-        C[idx[:, :, None], idx[:, None, :]] = blocks
-        return f.ravel(), C
+        C = np.zeros(self.n_tan * self.n_tan)
+        C[self._rot_block_index] = blocks.ravel()
+        return f.ravel(), C.reshape(self.n_tan, self.n_tan)
 
     # ---- constraints ------------------------------------------------------------------------
     def constraints(self, q: Configuration, t: float) -> tuple[FloatArray, FloatArray]:

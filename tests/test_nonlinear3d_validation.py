@@ -1,0 +1,126 @@
+"""The spatial engine's validation cases pass, and the engine behaves as documented.
+
+The cases (`flexdyn.validation.cases_nonlinear3d`) carry their own derived tolerances; here we
+run them and add checks of invariance, errors and the result's signals.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexdyn.errors import ModelError, SolverError
+from flexdyn.nonlinear.model import Anchor, Beam, BeamProperties, FlexibleSystem, Joint, PointOutput
+from flexdyn.nonlinear.signals import Sine
+from flexdyn.nonlinear.spatial.rotations import exp_so3
+from flexdyn.nonlinear.spatial.simulate3d import natural_frequencies, simulate, static_equilibrium
+from flexdyn.validation import cases_nonlinear3d as cases
+from flexdyn.validation.registry import all_cases
+
+
+@pytest.mark.parametrize("name", ["nonlinear3d-tilted-pendulum", "nonlinear3d-rotating-beam-flapwise",
+                                  "nonlinear3d-in-plane-vs-2d", "nonlinear3d-energy", "nonlinear3d-stiff-limit"])
+def test_validation_case_passes(name: str) -> None:
+    checks = all_cases()[name]()
+    failed = [c.as_dict() for c in checks if not c.passed]
+    assert checks and not failed, failed
+
+
+def _cantilever(n: int, start: np.ndarray, direction: np.ndarray, y_axis: np.ndarray | None) -> FlexibleSystem:
+    props = BeamProperties(EA=1e7, GAy=1e7, GAz=1e7, EIz=200.0, EIy=80.0, GJ=60.0, rhoA=2.0, rhoIz=1e-5,
+                           rhoIy=1e-5, rhoJ=2e-5)
+    return FlexibleSystem(
+        name="cantilever", dim=3,
+        beams=(Beam(name="b", start=tuple(start), end=tuple(start + direction), n_elements=n, properties=props,
+                    y_axis=None if y_axis is None else tuple(y_axis)),),
+        joints=(Joint(name="root", kind="clamp", b=Anchor(body="b", end="start")),),
+    )
+
+
+def test_cantilever_frequencies_converge_at_second_order_in_both_planes() -> None:
+    # Euler-Bernoulli limit (shear and rotary inertia negligible): w1 = 1.8751^2 sqrt(EI / (rhoA L^4))
+    errs = {"EIz": [], "EIy": []}
+    ns = (4, 8, 16)
+    for n in ns:
+        f = natural_frequencies(_cantilever(n, np.zeros(3), np.array([1.0, 0, 0]), None), n_modes=2) * 2 * math.pi
+        for EI, key, w in ((80.0, "EIy", f[0]), (200.0, "EIz", f[1])):
+            errs[key].append(abs(w / (1.875104068711961**2 * math.sqrt(EI / 2.0)) - 1.0))
+    for key, e in errs.items():
+        slope = np.polyfit(np.log(ns), np.log(e), 1)[0]
+        # theory: linear elements, O(h^2) frequency error -> slope -2 within +-0.1
+        assert abs(slope + 2.0) < 0.1, (key, e, slope)
+
+
+def test_static_tip_deflection_is_rotation_invariant() -> None:
+    """The same cantilever under gravity along its weak axis, in two arbitrary poses in space."""
+    Q = exp_so3(np.array([0.4, -1.2, 0.7]))
+    d0 = np.array([1.0, 0.0, 0.0])
+    y0 = np.array([0.0, 1.0, 0.0])
+    tips = []
+    for R in (np.eye(3), Q):
+        model = _cantilever(8, R @ np.array([0.3, -0.2, 0.5]), R @ d0, R @ y0)
+        model = FlexibleSystem(name=model.name, dim=3, beams=model.beams, joints=model.joints,
+                               gravity=tuple(R @ np.array([0.0, 0.0, -9.81])))
+        q, _ = static_equilibrium(model)
+        tips.append(R.T @ (q.x[-1] - q.x[0]))
+    # EI_y = 80: w = rhoA g L^4 / (8 EI) = 0.0307 m; both poses give the same tip to round-off
+    assert np.abs(tips[0] - tips[1]).max() < 1e-12
+    # with 8 linear elements the tip deflection error is O(h^2) ~ 1e-3 relative (plus shear ~1e-6)
+    assert tips[0][2] == pytest.approx(-2.0 * 9.81 / (8 * 80.0), rel=2e-3)
+
+
+def test_result_has_documented_signals_and_units() -> None:
+    props = BeamProperties(EA=1e6, GAy=1e6, GAz=1e6, EIz=100.0, EIy=100.0, GJ=80.0, rhoA=1.0, rhoIz=1e-5,
+                           rhoIy=1e-5, rhoJ=2e-5)
+    from flexdyn.nonlinear.model import PrescribedAngle
+
+    model = FlexibleSystem(
+        name="driven", dim=3, gravity=(0, 0, -9.81),
+        beams=(Beam(name="b", start=(0, 0, 0), end=(0.5, 0, 0), n_elements=3, properties=props),),
+        joints=(Joint(name="j", kind="revolute", b=Anchor(body="b", end="start"), axis=(0, 0, 1),
+                      drive=PrescribedAngle(signal=Sine(amplitude=0.2, omega=10.0))),),
+        outputs=(PointOutput(name="tip", at=Anchor(body="b", end="end")),),
+    )
+    res = simulate(model, t_end=0.05, dt=1e-3)
+    assert res.method == "nonlinear"
+    assert res["point:tip"].shape == (len(res.time), 3)
+    # the joint follows its law to the Newton tolerance
+    assert np.abs(res["joint_angle:j"] - 0.2 * np.sin(10 * res.time)).max() < 1e-7
+    assert res.units["joint_torque:j"] == "N m"
+    for key in ("joint_velocity:j", "energy:kinetic", "energy:strain", "energy:gravity"):
+        assert len(res[key]) == len(res.time)
+
+
+def test_bad_models_raise_model_error_naming_the_offender() -> None:
+    props2d = BeamProperties(EA=1e6, GAy=1e6, EIz=100.0, rhoA=1.0, rhoIz=1e-5)  # no EIy, GJ, GAz
+    model = FlexibleSystem(name="flat", dim=3, beams=(Beam(name="strip", start=(0, 0, 0), end=(1, 0, 0),
+                                                            n_elements=2, properties=props2d),))
+    with pytest.raises(ModelError) as err:
+        simulate(model, t_end=0.01, dt=1e-3)
+    text = str(err.value)
+    assert "beam 'strip'" in text and "GAz" in text and "EIy" in text and "GJ" in text
+
+
+def test_solver_error_names_time_and_location() -> None:
+    props = BeamProperties(EA=1e6, GAy=1e6, GAz=1e6, EIz=100.0, EIy=100.0, GJ=80.0, rhoA=1.0, rhoIz=1e-5,
+                           rhoIy=1e-5, rhoJ=2e-5)
+    beam = Beam(name="b", start=(0, 0, 0), end=(1, 0, 0), n_elements=2, properties=props)
+    # a free-floating beam under gravity has no static equilibrium
+    floating = FlexibleSystem(name="floating", dim=3, gravity=(0, 0, -9.81), beams=(beam,))
+    with pytest.raises(SolverError) as err:
+        static_equilibrium(floating, max_iterations=5)
+    assert "t = 0 s" in str(err.value) and "traced to" in str(err.value)
+    # Newton forced to fail (one iteration allowed, no halving): the error names time, step and a DOF/joint
+    swing = FlexibleSystem(name="swing", dim=3, gravity=(0, 0, -9.81), beams=(beam,),
+                           joints=(Joint(name="pivot", kind="revolute", b=Anchor(body="b", end="start"), axis=(0, 1, 0)),))
+    with pytest.raises(SolverError) as err2:
+        simulate(swing, t_end=0.01, dt=5e-3, max_iterations=1, max_halvings=0)
+    msg = str(err2.value)
+    assert "t = 0.005 s" in msg and "step 1" in msg and ("beam 'b'" in msg or "joint 'pivot'" in msg)
+
+
+def test_crossing_frequency_of_a_sine() -> None:
+    t = np.linspace(0.0, 3.0, 30001)
+    assert cases.crossing_frequency(t, np.sin(7.0 * t + 0.3)) == pytest.approx(7.0, rel=1e-8)
