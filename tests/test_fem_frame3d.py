@@ -153,3 +153,22 @@ def test_end_forces_tip_loaded_cantilever() -> None:
     f = frame3d.end_forces([[0, 0, 0]], [[L, 0, 0]], E, G, A, IY, IZ, J, u, ref=[0, 1, 0])[0]
     # part beyond the cut: Vz = P, T = Tq, My(x) = -P (L - x)  (dMy/dx = Vz)
     np.testing.assert_allclose(f, [0, 0, P, Tq, -P * L, 0, 0, 0, P, Tq, 0, 0], atol=1e-9 * P * L)
+
+
+def test_geometric_stiffness_gives_euler_buckling_in_both_planes() -> None:
+    # Cantilever column along x: P_cr = pi^2 E I / (4 L^2) about each principal axis.
+    n_el, L = 12, 2.0
+    s = np.linspace(0, L, n_el + 1)
+    xyz = np.c_[s, 0 * s, 0 * s]
+    K, _ = frame3d.element_matrices(xyz[:-1], xyz[1:], E, G, A, IY, IZ, J, RHO, ref=[0, 1, 0])
+    Gl = frame3d.geometric_stiffness(-1.0, np.diff(s), A, IY, IZ)  # unit compression, local = global here
+    dofs = 6 * np.arange(n_el)[:, None] + np.arange(12)[None, :]
+    n = 6 * (n_el + 1)
+    cmap = constraint_map(n, range(6))
+    Kr = cmap.reduce_matrix(assemble(n, dofs, K)).toarray()
+    Gr = cmap.reduce_matrix(assemble(n, dofs, Gl)).toarray()
+    lam = scipy.linalg.eigvals(Kr, -Gr)
+    lam = np.sort(lam[np.isfinite(lam) & (lam.real > 0)].real)
+    for I_ in (IY, IZ):
+        p_cr = np.pi**2 * E * I_ / (4 * L**2)
+        assert np.min(np.abs(lam - p_cr)) / p_cr < 1e-5

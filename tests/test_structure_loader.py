@@ -165,3 +165,19 @@ def test_two_and_three_dimensional_files_agree_in_plane(tmp_path: Path) -> None:
     # modes are bending; axial comes at c/4L = 1.9 kHz), torsion adds its own
     for f in freqs[0][:3]:
         assert np.sum(np.abs(freqs[1] - f) < 1e-8 * f) == 2
+
+
+def test_offset_mass_weight_and_inertia(tmp_path: Path) -> None:
+    # a 10 kg body whose centre of mass sits 0.1 m beyond the tip: root moment m g (L + 0.1)
+    text = _text(2).replace("gravity = [0, 0]", 'gravity = [0, "-9.81 m/s^2"]').replace('rho = "7850 kg/m^3"', "rho = 0")
+    text += '\n[masses.body]\npoint = "tip"\nmass = "10 kg"\ninertia = "0.02 kg m^2"\noffset = ["100 mm", 0]\n'
+    path = tmp_path / "m.toml"
+    path.write_text(text)
+    s = load_structure(path)
+    system = assemble_structure(s)
+    res = solve_static(system.K, system.loads, system.constraints)
+    assert res.reactions[1] == pytest.approx(10 * 9.81)
+    assert res.reactions[2] == pytest.approx(10 * 9.81 * (0.661 + 0.1))
+    # rotary inertia about the tip node: J + m r^2
+    tip = 3 * s.mesh.point_node["tip"] + 2
+    assert system.M[tip, tip] == pytest.approx(0.02 + 10 * 0.1**2)

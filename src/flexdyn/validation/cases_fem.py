@@ -30,6 +30,7 @@ from flexdyn.model.structure import Member, NodeMass, PointLoad, Structure, Supp
 from flexdyn.validation.registry import Check, case
 
 BETA_L = (1.87510, 4.69409, 7.85476, 10.99554)
+BETA_L_PRECISE = (1.8751040687, 4.6940911330, 7.8547574382, 10.9955407349)  # roots of 1 + cos b cosh b
 STEEL = Material(name="steel", E=200e9, nu=0.3, rho=7850.0)
 TUBE = CircleSection(name="tube", outer_radius=0.0167, inner_radius=0.0133)  # seed 001's link
 LENGTH = 0.661
@@ -85,11 +86,21 @@ def cantilever_2d() -> list[Check]:
     system = assemble_structure(s)
     res = modal_analysis(system.K, system.M, 6, constraints=system.constraints)
     refs = _bending_frequencies(STEEL.E * TUBE.Iz, STEEL.rho * TUBE.A, LENGTH)
-    return [
+    checks = [
         Check(case="cantilever-2d", quantity=f"f{n + 1} bending [Hz]", computed=_match(res.frequencies_hz, ref),
               reference=ref, tolerance=_frequency_tolerance(BETA_L[n], N_ELEMENTS))
         for n, ref in enumerate(refs)
     ]
+    # Against beta_n L to 10 digits the rounding term drops out: 1.5 (beta h)^4 / 1440 + 1e-9.
+    scale = math.sqrt(STEEL.E * TUBE.Iz / (STEEL.rho * TUBE.A * LENGTH**4)) / (2 * math.pi)
+    for n, beta in enumerate(BETA_L_PRECISE):
+        ref = beta**2 * scale
+        checks.append(
+            Check(case="cantilever-2d", quantity=f"f{n + 1} bending, beta L to 10 digits [Hz]",
+                  computed=_match(res.frequencies_hz, ref), reference=ref,
+                  tolerance=1.5 * (beta / N_ELEMENTS) ** 4 / 1440.0 + 1e-9)
+        )
+    return checks
 
 
 @case("cantilever-3d")
