@@ -45,7 +45,7 @@ class Resolution:
     """Discretisation of both models: FE elements and step (s), number of assumed modes."""
 
     n_elements: int = 16
-    dt: float = 1e-4
+    dt: float = 2.5e-4  # against 32 elements / 25 us: theta 6e-6, peak stress 2e-4 (benchmarks/nonlinear.py)
     n_modes: int = 3
     rtol: float = 1e-8
 
