@@ -209,3 +209,19 @@ def test_constraint_basis_integration_matches_reduced_coordinates() -> None:
         assert np.allclose(a.z, b.z @ T.T, rtol=0, atol=1e-12 * np.abs(a.z).max())
         s = integrate(full, times, "static", solver=solver, **opts)
         assert np.allclose(s.z, s.z[0], rtol=0, atol=1e-12 * np.abs(s.z).max())
+
+
+@pytest.mark.parametrize("flexible", ["all", "cylinders", "links"])
+def test_batched_states_equal_single_states(forging, flexible: str) -> None:
+    """`states` (vectorised over time, SVD null space) equals `state` (one instant, pivoted QR):
+    the matrices and loads entry by entry, the constraint bases as the same subspace."""
+    mech, rigid = forging
+    structure = build_structure(mech, rigid.case, flexible)
+    idx = np.arange(0, len(rigid.time), 57)
+    batch = structure.states(rigid.q[idx], rigid.qd[idx], rigid.qdd[idx], rigid.time[idx])
+    for i, k in enumerate(idx):
+        one = structure.state(rigid.q[k], rigid.qd[k], rigid.qdd[k], float(rigid.time[k]))
+        for key in ("M", "K", "P", "P_gravity", "cylinder_stiffness"):
+            a, b = getattr(batch[i], key), getattr(one, key)
+            assert np.allclose(a, b, rtol=0, atol=1e-13 * max(1.0, np.abs(b).max())), key
+        assert np.allclose(batch[i].T @ batch[i].T.T, one.T @ one.T.T, atol=1e-12)

@@ -230,14 +230,18 @@ class ModalDuhamel(KedSolver):
                 self._q = self._phi @ self._eta + self._corr
                 self._v = self._phi @ self._etadot + self._corr_rate
             where = mats.label or f"segment {k}"
-            if mats.T is None:
+            if mats.modes is not None:
+                self._omega = np.asarray(mats.modes[0][: self.n_freq], dtype=float)
+                self._phi = np.asarray(mats.modes[1][:, : self.n_freq], dtype=float)
+            elif mats.T is None:
                 self._omega, self._phi = modes(mats.M, mats.K, self.n_freq, where=where)
             else:
                 Mr, Kr, T = mats.reduced()
                 assert T is not None
                 self._omega, phi_r = modes(Mr, Kr, self.n_freq, where=where)
                 self._phi = T @ phi_r  # constrained modes in the full coordinates
-            self.stats.eigensolves += 1
+            if mats.modes is None:
+                self.stats.eigensolves += 1
             self._Mphi = np.asarray(mats.M @ self._phi)
             self._eta = self._Mphi.T @ self._q
             self._etadot = self._Mphi.T @ self._v

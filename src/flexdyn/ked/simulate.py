@@ -52,10 +52,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 
-from flexdyn.errors import ModelError
+from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
 from flexdyn.ked.integrate import integrate
-from flexdyn.ked.linalg import factorize
 from flexdyn.ked.structure import InstantaneousStructure, StructureState, build_structure, element_section_forces
 from flexdyn.ked.system import SegmentMatrices
 from flexdyn.ked.threads import single_blas_thread
@@ -81,6 +80,37 @@ def default_segments(duration: float, n_grid: int) -> int:
     (docs/_drafts/ked.md). ``duration`` (s) is accepted for future rules."""
     del duration
     return max(1, min(n_grid - 1, DEFAULT_SEGMENTS))
+
+
+def _batch_solve(states: list[StructureState]) -> tuple[FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
+    """Static responses ``K^-1 P`` and ``K^-1 P_gravity`` and the mass-normalised modes of every
+    state, in batched LAPACK calls (Cholesky of ``T^T M T``, standard symmetric eigenproblem of
+    ``L^-1 (T^T K T) L^-T``)."""
+    T = np.stack([s.T for s in states])
+    M = np.stack([s.M for s in states])
+    K = np.stack([s.K for s in states])
+    Tt = np.transpose(T, (0, 2, 1))
+    Mr = Tt @ M @ T
+    Kr = Tt @ K @ T
+    Mr = 0.5 * (Mr + np.transpose(Mr, (0, 2, 1)))
+    Kr = 0.5 * (Kr + np.transpose(Kr, (0, 2, 1)))
+    rhs = np.stack([np.stack([s.P, s.P_gravity], axis=1) for s in states])  # (n_s, n, 2)
+    try:
+        Lk = np.linalg.cholesky(Kr)
+        Lm = np.linalg.cholesky(Mr)
+    except np.linalg.LinAlgError as exc:
+        bad = next((s.label for s, k_, m_ in zip(states, Kr, Mr) if np.linalg.eigvalsh(k_)[0] <= 0 or np.linalg.eigvalsh(m_)[0] <= 0), "?")
+        raise SolverError(
+            f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode or a massless DOF"
+        ) from exc
+    y = np.linalg.solve(np.transpose(Lk, (0, 2, 1)), np.linalg.solve(Lk, Tt @ rhs))
+    z = T @ y
+    Linv = np.linalg.inv(Lm)
+    A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
+    lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
+    phi = T @ (np.transpose(Linv, (0, 2, 1)) @ V)
+    omega = np.sqrt(np.clip(lam, 0.0, None))
+    return z[:, :, 0], z[:, :, 1], [(omega[i], phi[i]) for i in range(len(states))]
 
 
 def acceleration_jumps(qdd: FloatArray, *, ratio: float = 20.0) -> NDArray[np.int64]:
@@ -182,28 +212,19 @@ def run_ked(
 
         bar = tqdm(total=2 * len(idx), desc=f"ked {case_obj.name} ({structure.n_dof} DOF)", unit="seg", leave=False, disable=None)
 
-    states: list[StructureState] = []
-    z_qs = np.empty((len(idx), structure.n_dof))
-    z_grav = np.empty_like(z_qs)
     with single_blas_thread(structure.n_dof <= 1000):
         k_cyl = structure.cylinder_stiffness_along(rigid.q[idx])
-        for j, k in enumerate(idx):
-            st = structure.state(
-                rigid.q[k],
-                rigid.qd[k],
-                rigid.qdd[k],
-                float(grid[k]),
-                force_scale=scales[:, k] if len(scales) else None,
-                cylinder_stiffness=k_cyl[j],
-            )
-            states.append(st)
-            T = st.T
-            Kr = T.T @ st.K @ T
-            solve = factorize(0.5 * (Kr + Kr.T), name="reduced stiffness", where=st.label)
-            z_qs[j] = T @ solve(T.T @ st.P)
-            z_grav[j] = T @ solve(T.T @ st.P_gravity)
-            if bar is not None:
-                bar.update(1)
+        states = structure.states(
+            rigid.q[idx],
+            rigid.qd[idx],
+            rigid.qdd[idx],
+            seg_t,
+            force_scales=scales[:, idx].T if len(scales) else None,
+            cylinder_stiffness=k_cyl,
+        )
+        z_qs, z_grav, modes = _batch_solve(states)
+    if bar is not None:
+        bar.update(len(idx))
     build_time = _time.perf_counter() - start
 
     # pieces: runs of segments between acceleration jumps; a jump interval is one plain segment
@@ -243,14 +264,14 @@ def run_ked(
             spline = CubicSpline(times_p, z_qs[p0 : p1 + 1], axis=0)
             acc_s = spline(times_p, 2)
             mats = [
-                SegmentMatrices(M=states[j].M, K=states[j].K, P=-(states[j].M @ acc_s[i]), T=states[j].T, label=states[j].label)
+                SegmentMatrices(M=states[j].M, K=states[j].K, P=-(states[j].M @ acc_s[i]), T=states[j].T, modes=modes[j], label=states[j].label)
                 for i, j in enumerate(range(p0, p1 + 1))
             ]
             base_z, base_v = spline(out_t), spline(out_t, 1)
             w0, wv0 = z_now - spline(times_p[0]), v_now - spline(times_p[0], 1)
         else:
             mats = [
-                SegmentMatrices(M=states[j].M, K=states[j].K, P=states[j].P, T=states[j].T, label=states[j].label)
+                SegmentMatrices(M=states[j].M, K=states[j].K, P=states[j].P, T=states[j].T, modes=modes[j], label=states[j].label)
                 for j in range(p0, p1 + 1)
             ]
             base_z = np.zeros((len(out_t), n))

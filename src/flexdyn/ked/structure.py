@@ -345,6 +345,196 @@ class InstantaneousStructure:
         T = self._constraint_basis(pos_all, host_all, G_all, t)
         return StructureState(M=M, K=K, T=T, P=P, P_gravity=Pg, cylinder_stiffness=k_cyl, label=f"t = {t:.6g} s")
 
+    def states(
+        self,
+        Q: FloatArray,
+        Qd: FloatArray,
+        Qdd: FloatArray,
+        times: FloatArray,
+        *,
+        force_scales: FloatArray | None = None,
+        cylinder_stiffness: FloatArray | None = None,
+    ) -> list[StructureState]:
+        """`state` at many rigid states at once, vectorised over time.
+
+        ``Q, Qd, Qdd``: (n_s, 3 n_bodies); ``times`` (n_s,) s; ``force_scales`` (n_s, n_forces);
+        ``cylinder_stiffness`` (n_s, n_flexible_cylinders) N/m (default: evaluated here).
+        The result equals ``[state(Q[i], Qd[i], Qdd[i], times[i]) for i ...]`` (tested)."""
+        n = self.n_dof
+        ns = len(Q)
+        g = self.gravity
+        M = np.zeros((ns, n, n))
+        K = np.zeros((ns, n, n))
+        P = np.zeros((ns, n))
+        Pg = np.zeros((ns, n))
+        # attachments over time
+        a = self.att
+        nb_att = np.maximum(a.body, 0)
+        on = a.body >= 0
+        th = np.where(on[None, :], Q[:, 3 * nb_att + 2], 0.0)
+        c, sn = np.cos(th), np.sin(th)
+        rx = np.where(on[None, :], c * a.offset[:, 0] - sn * a.offset[:, 1], 0.0)
+        ry = np.where(on[None, :], sn * a.offset[:, 0] + c * a.offset[:, 1], 0.0)
+        G = np.zeros((ns, len(a.body), 3, 3))
+        G[:, :, 0, 0] = G[:, :, 1, 1] = G[:, :, 2, 2] = 1.0
+        G[:, :, 0, 2] = -ry
+        G[:, :, 1, 2] = rx
+        G = G * (a.host >= 0)[None, :, None, :]
+        lx = c * a.local[:, 0] - sn * a.local[:, 1]
+        ly = sn * a.local[:, 0] + c * a.local[:, 1]
+        pos = np.where(on[None, :, None], np.stack([Q[:, 3 * nb_att] + lx, Q[:, 3 * nb_att + 1] + ly], axis=2), a.local[None])
+        # rigid bodies
+        d, b = self.rigid_dof, self.rigid_body
+        if len(b):
+            M[:, d, d] += self.rigid_mass
+            M[:, d + 1, d + 1] += self.rigid_mass
+            M[:, d + 2, d + 2] += self.rigid_inertia
+            P[:, d] += self.rigid_mass * (g[0] - Qdd[:, 3 * b])
+            P[:, d + 1] += self.rigid_mass * (g[1] - Qdd[:, 3 * b + 1])
+            P[:, d + 2] += -self.rigid_inertia * Qdd[:, 3 * b + 2]
+            Pg[:, d] += self.rigid_mass * g[0]
+            Pg[:, d + 1] += self.rigid_mass * g[1]
+        # members
+        for b_m, lo, hi, K0, M0 in self._member_blocks:
+            nn = (hi - lo) // 3
+            thm = Q[:, 3 * b_m + 2]
+            R = np.zeros((ns, 3, 3))
+            R[:, 0, 0] = R[:, 1, 1] = np.cos(thm)
+            R[:, 0, 1] = -np.sin(thm)
+            R[:, 1, 0] = np.sin(thm)
+            R[:, 2, 2] = 1.0
+            K0r, M0r = K0.reshape(nn, 3, nn, 3), M0.reshape(nn, 3, nn, 3)
+            Km = np.einsum("sab,ibjc,sdc->siajd", R, K0r, R, optimize=True).reshape(ns, hi - lo, hi - lo)
+            Mm = np.einsum("sab,ibjc,sdc->siajd", R, M0r, R, optimize=True).reshape(ns, hi - lo, hi - lo)
+            K[:, lo:hi, lo:hi] += Km
+            M[:, lo:hi, lo:hi] += Mm
+            nodes = self._member_nodes[b_m]
+            loc = self.node_local[nodes]
+            cm, sm = np.cos(thm)[:, None], np.sin(thm)[:, None]
+            nx = cm * loc[:, 0] - sm * loc[:, 1]
+            ny = sm * loc[:, 0] + cm * loc[:, 1]
+            w, al = Qd[:, 3 * b_m + 2][:, None], Qdd[:, 3 * b_m + 2][:, None]
+            ax = Qdd[:, 3 * b_m][:, None] - al * ny - w**2 * nx
+            ay = Qdd[:, 3 * b_m + 1][:, None] + al * nx - w**2 * ny
+            acc = np.stack([ax, ay, np.broadcast_to(al, ax.shape)], axis=2).reshape(ns, -1)
+            g_vec = np.tile([g[0], g[1], 0.0], nn)
+            P[:, lo:hi] += np.einsum("sij,sj->si", Mm, g_vec[None, :] - acc)
+            Pg[:, lo:hi] += Mm @ g_vec
+        # point masses
+        Mf = M.reshape(ns, n * n)
+        if len(self.lump_att):
+            la = self.lump_att
+            host, Gl = a.host[la], G[:, la]
+            m, J = self.lump_mass, self.lump_inertia
+            D = np.zeros((len(m), 3, 3))
+            D[:, 0, 0] = D[:, 1, 1] = m
+            D[:, 2, 2] = J
+            blocks = np.einsum("skji,kjl,sklm->skim", Gl, D, Gl)
+            flat, valid = _block_index(host, n)
+            _scatter_add(Mf, flat[valid], blocks.reshape(ns, -1)[:, valid.ravel()])
+            body = a.body[la]
+            bb = np.maximum(body, 0)
+            thl, wl, all_ = Q[:, 3 * bb + 2], Qd[:, 3 * bb + 2], Qdd[:, 3 * bb + 2]
+            cl, sl = np.cos(thl), np.sin(thl)
+            px = cl * a.local[la, 0] - sl * a.local[la, 1]
+            py = sl * a.local[la, 0] + cl * a.local[la, 1]
+            axl = Qdd[:, 3 * bb] - all_ * py - wl**2 * px
+            ayl = Qdd[:, 3 * bb + 1] + all_ * px - wl**2 * py
+            f = np.stack([m * (g[0] - axl), m * (g[1] - ayl), -J * all_], axis=2)
+            fg = np.broadcast_to(np.stack([m * g[0], m * g[1], np.zeros_like(m)], axis=1), f.shape)
+            okh = (host >= 0) & (body >= 0)[:, None]
+            _scatter_add(P, host[okh], np.einsum("skji,skj->ski", Gl, f)[:, okh])
+            _scatter_add(Pg, host[okh], np.einsum("skji,skj->ski", Gl, fg)[:, okh])
+        if len(self.force_att):
+            fa = self.force_att
+            host, Gf = a.host[fa], G[:, fa]
+            scale = np.ones((ns, len(fa))) if force_scales is None else np.asarray(force_scales, dtype=float).reshape(ns, len(fa))
+            f = np.zeros((ns, len(fa), 3))
+            f[:, :, :2] = self.force_vec[None] * scale[:, :, None]
+            okh = host >= 0
+            _scatter_add(P, host[okh], np.einsum("skji,skj->ski", Gf, f)[:, okh])
+        # flexible cylinders
+        k_cyl = np.zeros((ns, len(self.cyl_flex)))
+        Kf = K.reshape(ns, n * n)
+        if len(self.cyl_flex):
+            B, hosts, length = _axial_rows_batch(pos, G, a.host, self.cyl_flex_base, self.cyl_flex_rod)
+            if cylinder_stiffness is not None:
+                k_cyl = np.asarray(cylinder_stiffness, dtype=float).reshape(ns, len(self.cyl_flex))
+            else:
+                for i, cyl in enumerate(self.cyl_flex):
+                    k_cyl[:, i] = cyl.stiffness(length[:, i])
+            blocks = k_cyl[:, :, None, None] * np.einsum("ski,skj->skij", B, B)
+            flat, valid = _block_index(hosts, n)
+            _scatter_add(Kf, flat[valid], blocks.reshape(ns, -1)[:, valid.ravel()])
+        # constraints and their null spaces
+        C = self._constraint_rows_batch(pos, G)
+        if C.shape[1] == 0:
+            Ts = [np.eye(n)] * ns
+        else:
+            U, S, _ = np.linalg.svd(np.transpose(C, (0, 2, 1)), full_matrices=True)
+            ranks = np.sum(S > 1e-10 * S[:, :1], axis=1)
+            if np.any(ranks != ranks[0]) or ranks[0] >= n:
+                bad = int(np.flatnonzero(ranks != ranks[0])[0]) if np.any(ranks != ranks[0]) else 0
+                raise SolverError(
+                    f"instantaneous structure of '{self.mechanism.name}': the constraints change rank "
+                    f"({int(ranks[0])} -> {int(ranks[bad])}) or leave no free DOF: a singular configuration",
+                    time=float(times[bad]),
+                )
+            r0 = int(ranks[0])
+            Ts = [np.ascontiguousarray(U[i, :, r0:]) for i in range(ns)]
+        M = 0.5 * (M + np.transpose(M, (0, 2, 1)))
+        K = 0.5 * (K + np.transpose(K, (0, 2, 1)))
+        return [
+            StructureState(M=M[i], K=K[i], T=Ts[i], P=P[i], P_gravity=Pg[i], cylinder_stiffness=k_cyl[i], label=f"t = {float(times[i]):.6g} s")
+            for i in range(ns)
+        ]
+
+    def _constraint_rows_batch(self, pos: FloatArray, G: FloatArray) -> FloatArray:
+        """`constraint_rows` for stacked attachment positions (n_s, k, 2) and ``G`` (n_s, k, 3, 3)."""
+        ns, n = len(pos), self.n_dof
+        host = self.att.host
+        pieces: list[tuple[IntArray, IntArray, FloatArray]] = []  # (row, col, values (ns, m))
+        row0 = 0
+
+        def put(rows: IntArray, hosts: IntArray, values: FloatArray) -> None:
+            ok = hosts >= 0
+            pieces.append((np.broadcast_to(rows[:, None], hosts.shape)[ok], hosts[ok], values[:, ok]))
+
+        npin = len(self.pin_a)
+        if npin:
+            put(row0 + np.arange(2 * npin), np.repeat(host[self.pin_a], 2, axis=0), G[:, self.pin_a, :2, :].reshape(ns, 2 * npin, 3))
+            has_b = self.pin_b >= 0
+            if np.any(has_b):
+                bsel = self.pin_b[has_b]
+                rb = (row0 + 2 * np.flatnonzero(has_b)[:, None] + np.arange(2)).ravel()
+                put(rb, np.repeat(host[bsel], 2, axis=0), -G[:, bsel, :2, :].reshape(ns, -1, 3))
+            row0 += 2 * npin
+        nsl = len(self.slider_att)
+        if nsl:
+            Gs = G[:, self.slider_att]
+            put(row0 + 2 * np.arange(nsl), host[self.slider_att], np.einsum("ki,skij->skj", self.slider_normal, Gs[:, :, :2, :]))
+            put(row0 + 2 * np.arange(nsl) + 1, host[self.slider_att], Gs[:, :, 2, :])
+            row0 += 2 * nsl
+        nm = len(self.motor_a)
+        if nm:
+            put(row0 + np.arange(nm), host[self.motor_a], G[:, self.motor_a, 2, :])
+            has_b = self.motor_b >= 0
+            if np.any(has_b):
+                bsel = self.motor_b[has_b]
+                put(row0 + np.flatnonzero(has_b), host[bsel], -G[:, bsel, 2, :])
+            row0 += nm
+        nc = len(self.cyl_rigid)
+        if nc:
+            B, hosts, _ = _axial_rows_batch(pos, G, host, self.cyl_rigid_base, self.cyl_rigid_rod)
+            put(row0 + np.arange(nc), hosts, B)
+            row0 += nc
+        C = np.zeros((ns, row0 * n))
+        if row0:
+            flat = np.concatenate([r * n + c_ for r, c_, _ in pieces])
+            vals = np.concatenate([v for _, _, v in pieces], axis=1)
+            _scatter_add(C, flat, vals)
+        return C.reshape(ns, row0, n)
+
     def _axial_rows(
         self, pos: FloatArray, host: IntArray, G: FloatArray, base: IntArray, rod: IntArray
     ) -> tuple[FloatArray, IntArray, FloatArray, FloatArray]:
@@ -456,6 +646,38 @@ class InstantaneousStructure:
                 f"instantaneous structure of '{self.mechanism.name}': the constraints leave no free DOF", time=t
             )
         return np.ascontiguousarray(Q[:, rank:])
+
+
+def _block_index(hosts: IntArray, n: int) -> tuple[IntArray, NDArray[np.bool_]]:
+    """Flat indices ``i * n + j`` of the (m x m) blocks over host DOFs (k, m), and their validity."""
+    ii = hosts[:, :, None]
+    jj = hosts[:, None, :]
+    flat = ii * n + jj
+    valid = (ii >= 0) & (jj >= 0)
+    return flat, valid
+
+
+def _scatter_add(target: FloatArray, flat: IntArray, values: FloatArray) -> None:
+    """``target[:, flat] += values`` with repeated indices summed; target (n_s, N), values (n_s, m)."""
+    if flat.size == 0:
+        return
+    uniq, inverse = np.unique(flat, return_inverse=True)
+    summed = np.zeros((target.shape[0], len(uniq)))
+    np.add.at(summed.T, inverse, values.T)
+    target[:, uniq] += summed
+
+
+def _axial_rows_batch(
+    pos: FloatArray, G: FloatArray, host: IntArray, base: IntArray, rod: IntArray
+) -> tuple[FloatArray, IntArray, FloatArray]:
+    """Stacked `InstantaneousStructure._axial_rows`: rows (n_s, k, 6), hosts (k, 6), lengths (n_s, k)."""
+    axis = pos[:, rod] - pos[:, base]
+    length = np.linalg.norm(axis, axis=2)
+    e = axis / length[:, :, None]
+    B = np.concatenate(
+        [-np.einsum("ski,skij->skj", e, G[:, base, :2, :]), np.einsum("ski,skij->skj", e, G[:, rod, :2, :])], axis=2
+    )
+    return B, np.concatenate([host[base], host[rod]], axis=1), length
 
 
 def _scatter(row: FloatArray, host: IntArray, values: FloatArray) -> None:

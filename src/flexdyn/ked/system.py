@@ -71,6 +71,11 @@ class SegmentMatrices:
         solvers then work with ``T^T M T``, ``T^T K T``, ``T^T P``, while the state stays in the
         full coordinates, whose count must not change; ``T`` itself may change from segment to
         segment (the constraint directions turn with the mechanism). ``None``: no constraints.
+    modes
+        Optional precomputed modes of the (constrained) structure: ``(omega, phi)``, omega
+        (n_red,) rad/s ascending, phi (n_dof, n_red) mass-normalised in the full coordinates
+        (``phi^T M phi = I``, columns in the range of ``T``). The modal solver then skips its
+        own eigen-solution (a caller that has many segments can solve them in one batch).
     label
         Optional description, used in error messages (e.g. ``"t = 1.2 s"``).
 
@@ -85,6 +90,7 @@ class SegmentMatrices:
     K: Matrix
     P: FloatArray
     T: Matrix | None = None
+    modes: tuple[FloatArray, FloatArray] | None = None
     label: str = ""
 
     def __post_init__(self) -> None:
@@ -108,6 +114,11 @@ class SegmentMatrices:
                 problems.append(f"{owner}: T has shape {T.shape}, must be ({n}, r) with 0 < r <= {n}")
             elif T is not self.T:
                 object.__setattr__(self, "T", T)
+        if self.modes is not None:
+            omega, phi = self.modes
+            r = n if self.T is None else int(self.T.shape[1])
+            if np.shape(omega) != (r,) or np.shape(phi) != (n, r):
+                problems.append(f"{owner}: modes must be omega ({r},) and phi ({n}, {r}), got {np.shape(omega)} and {np.shape(phi)}")
         if problems:
             raise ModelError(problems)
         if M is not self.M:
