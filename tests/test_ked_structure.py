@@ -223,5 +223,5 @@ def test_batched_states_equal_single_states(forging, flexible: str) -> None:
         one = structure.state(rigid.q[k], rigid.qd[k], rigid.qdd[k], float(rigid.time[k]))
         for key in ("M", "K", "P", "P_gravity", "cylinder_stiffness"):
             a, b = getattr(batch[i], key), getattr(one, key)
-            assert np.allclose(a, b, rtol=0, atol=1e-13 * max(1.0, np.abs(b).max())), key
+            assert a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-13 * max(1.0, float(np.abs(b).max(initial=0.0)))), key
         assert np.allclose(batch[i].T @ batch[i].T.T, one.T @ one.T.T, atol=1e-12)
