@@ -181,3 +181,37 @@ def test_offset_mass_weight_and_inertia(tmp_path: Path) -> None:
     # rotary inertia about the tip node: J + m r^2
     tip = 3 * s.mesh.point_node["tip"] + 2
     assert system.M[tip, tip] == pytest.approx(0.02 + 10 * 0.1**2)
+
+
+def test_section_forces_of_a_skew_3d_member_from_the_assembled_system() -> None:
+    from flexdyn.model.material import Material
+    from flexdyn.model.sections import RectangleSection
+    from flexdyn.model.structure import Member, PointLoad, Structure, Support
+
+    d = np.array([1.0, 2.0, 2.0]) / 3.0
+    F = 250.0 * np.cross(d, [0.0, 0.0, 1.0]) / np.linalg.norm(np.cross(d, [0.0, 0.0, 1.0]))  # normal to the axis
+    L = 1.5
+    bar = RectangleSection(name="bar", height=0.04, width=0.02)
+    s = Structure(
+        name="skew", dim=3, points={"a": (0.0, 0.0, 0.0), "b": tuple(L * d)},
+        members=(Member(name="m", start="a", end="b", section=bar, material=Material(name="s", E=2e11, nu=0.3, rho=0.0),
+                        elements=5, orientation=(0.2, -0.4, 1.0)),),
+        supports=(Support(name="a", point="a", dofs=("ux", "uy", "uz", "rx", "ry", "rz")),),
+        loads=(PointLoad(name="F", point="b", force=tuple(F), moment=(0.0, 0.0, 0.0)),), gravity=(0.0, 0.0, 0.0),
+    )
+    system = assemble_structure(s)
+    u = solve_static(system.K, system.loads, system.constraints).u
+    f = system.element_section_forces(u)
+    root = f[0, :6]
+    assert abs(root[0]) < 1e-9 * 250 and abs(root[3]) < 1e-9 * 250 * L       # no axial force, no torque
+    assert math.hypot(root[1], root[2]) == pytest.approx(250.0, rel=1e-10)   # |V| = |F|
+    assert math.hypot(root[4], root[5]) == pytest.approx(250.0 * L, rel=1e-10)  # |M| = |F| L at the root
+    tip = f[-1, 6:]
+    assert math.hypot(tip[4], tip[5]) < 1e-8 * 250 * L                       # free end: no moment
+
+
+def test_directory_and_missing_files(tmp_path: Path) -> None:
+    with pytest.raises(ModelError, match="is a directory"):
+        load_toml(tmp_path)
+    with pytest.raises(FileNotFoundError):
+        load_toml(tmp_path / "none.toml")

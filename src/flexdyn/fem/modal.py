@@ -158,7 +158,8 @@ def modal_analysis(
     if not lambda_scale > 0:
         lambda_scale = 1.0
 
-    use_dense = method == "dense" or (method == "auto" and (n <= dense_limit or k >= n - 1))
+    # ARPACK needs k < n - 1; more modes than that are a dense problem whatever was asked
+    use_dense = method == "dense" or k >= n - 1 or (method == "auto" and n <= dense_limit)
     if use_dense:
         vals, vecs = _dense(Kr, Mr, k, lambda_scale)
         used = "dense"

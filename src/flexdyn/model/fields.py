@@ -24,7 +24,10 @@ from typing import Any
 from flexdyn.errors import ModelError, ProblemCollector
 from flexdyn.units import si_unit, to_si
 
-__all__ = ["TableReader", "load_toml", "describe", "suggest"]
+__all__ = ["TableReader", "load_toml", "describe", "suggest", "MAX_FILE_BYTES"]
+
+MAX_FILE_BYTES = 20_000_000
+"""Model files larger than this are refused (they are hand-written data, not meshes)."""
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
@@ -35,11 +38,19 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     FileNotFoundError
         If the file does not exist.
     ModelError
-        On a TOML syntax error (the message carries tomllib's line and column) or a file that is
-        not UTF-8 text.
+        On a TOML syntax error (the message carries tomllib's line and column), a file that is
+        not UTF-8 text, a directory, an unreadable or an oversized file.
     """
     file = Path(path)
-    data = file.read_bytes()
+    if file.is_dir():
+        raise ModelError("is a directory, not a model file", source=str(file))
+    size = file.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ModelError(f"file is {size} bytes; model files are limited to {MAX_FILE_BYTES} bytes", source=str(file))
+    try:
+        data = file.read_bytes()
+    except PermissionError as exc:
+        raise ModelError(f"cannot read the file ({exc.strerror})", source=str(file)) from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -49,6 +49,10 @@ with its element count (the stiffness spectrum spans (L/h)^4): measured 2e-9 at 
 error is already 1e-10 at 100 elements."""
 
 
+MAX_ELEMENTS = 1_000_000
+"""Total element limit of a structure (memory guard: about 2.3 kB of matrices per 3D element)."""
+
+
 def _finite(values: tuple[float, ...]) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
@@ -218,6 +222,9 @@ class Structure:
                 problems.append(f"point '{name}': coordinates {list(xyz)!r} m must be {d} finite numbers")
         if not self.members:
             problems.append(f"structure '{self.name}': has no members")
+        total = sum(m.elements for m in self.members if isinstance(m.elements, int))
+        if total > MAX_ELEMENTS:
+            problems.append(f"structure '{self.name}': {total} elements in all; at most {MAX_ELEMENTS} allowed")
         names: set[str] = set()
         for m in self.members:
             if m.name in names:
