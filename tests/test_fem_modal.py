@@ -27,14 +27,14 @@ def _beam2d(n_el: int, L: float = 1.0, lumped: bool = False) -> tuple[sp.csr_mat
 
 
 def test_dense_and_sparse_agree_and_modes_are_mass_normalised() -> None:
-    K, M = _beam2d(150)
+    K, M = _beam2d(80)
     cmap = constraint_map(K.shape[0], [0, 1, 2])
     dense = modal_analysis(K, M, 6, constraints=cmap, method="dense")
     sparse = modal_analysis(K, M, 6, constraints=cmap, method="sparse")
     # Both solve the shift-inverted problem; round-off bounds their difference by about
-    # eps * lambda_max / lambda_1 = 2.2e-16 * 1.7e10 = 4e-6 in lambda, 2e-6 in frequency
-    # (measured: 4e-9).
-    np.testing.assert_allclose(sparse.frequencies_hz, dense.frequencies_hz, rtol=2e-6)
+    # eps * lambda_max / lambda_1 = 2.2e-16 * 1.4e9 = 3e-7 in lambda, 1.5e-7 in frequency
+    # (measured at 150 elements, 10x worse conditioning: 4e-9).
+    np.testing.assert_allclose(sparse.frequencies_hz, dense.frequencies_hz, rtol=2e-7)
     for res in (dense, sparse):
         phi = res.modes
         np.testing.assert_allclose(phi.T @ (M @ phi), np.eye(6), atol=1e-9)
