@@ -115,6 +115,7 @@ class _State:
     vdot: FloatArray
     a: FloatArray
     lam: FloatArray
+    vdot_rate: FloatArray | None = None  # (vdot_n - vdot_{n-1}) / h_n, for the predictor
 
 
 def consistent_initial_state(problem: MechanicalProblem, t0: float, q0: Any, v0: FloatArray) -> _State:
@@ -257,8 +258,10 @@ def _step(
     nf = len(free)
     m = problem.n_con
     Mff = problem.mass_free
-    # predictor: vdot_{n+1} = vdot_n
-    a1 = (s.vdot - am * s.a) / (1.0 - am)
+    # predictor: vdot extrapolated linearly from the last step (constant at the first step);
+    # it halves the first Newton correction where accelerations turn with the body
+    vdot_pred = s.vdot if s.vdot_rate is None else s.vdot + h * s.vdot_rate
+    a1 = ((1.0 - af) * vdot_pred + af * s.vdot - am * s.a) / (1.0 - am)
     lam = s.lam.copy()
     c_vdot = (1.0 - am) / (1.0 - af)
     scale = problem.dof_scale[free]
@@ -318,7 +321,7 @@ def _step(
             vdot1 = vdot_base + c_vdot * a1
             problem.impose(q1, v1, vdot1, t1)
             stats.steps += 1
-            return _State(t=t1, q=q1, v=v1, vdot=vdot1, a=a1, lam=lam)
+            return _State(t=t1, q=q1, v=v1, vdot=vdot1, a=a1, lam=lam, vdot_rate=(vdot1 - s.vdot) / h)
     i = int(np.argmax(np.abs(rhs)))
     raise _NewtonFailure(f"{max_it} iterations, last scaled increment {err:.2e}", last_res, _where(problem, i, nf))
 
