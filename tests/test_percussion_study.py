@@ -75,3 +75,23 @@ def test_flexible_chain_rejects_a_rigid_link() -> None:
     stiff = replace(arm, links=(replace(arm.links[0], flexible=False), *arm.links[1:]))
     with pytest.raises(ModelError, match="needs every link flexible"):
         build_flexible_model(stiff, FlexibleSettings(elements_per_link=(1, 1, 1, 1)))
+
+
+def test_static_start_sags_less_than_the_dynamic_release(study: tuple[Path, dict]) -> None:
+    _, s = study
+    st = s["start_states"]
+    assert st["used_for_the_main_results"] == "undeformed"
+    # the static sag under gravity is positive and small against the error the motion causes
+    assert 0 < st["static_sag_of_the_tip_at_t0_mm"] < 0.2 * st["max_abs_error_after_move_mm"]["static"]
+    assert st["max_abs_error_after_move_mm"]["undeformed"] == pytest.approx(s["max_abs_error_after_move_mm"]["total"])
+
+
+def test_flexible_settings_table_is_checked() -> None:
+    from flexdyn.studies.percussion import parse_flexible_settings
+
+    ok = parse_flexible_settings({"elements_per_link": 3, "time_step": "1 ms", "start": "static"}, 4)
+    assert ok.elements_per_link == (3, 3, 3, 3) and ok.time_step == pytest.approx(1e-3) and ok.start == "static"
+    with pytest.raises(ModelError) as info:
+        parse_flexible_settings({"elements_per_link": [3, 0], "start": "sagged", "rho_inf": 2}, 4, source="arm.toml")
+    text = str(info.value)
+    assert "flexible.elements_per_link" in text and "flexible.start = 'sagged'" in text and "flexible.rho_inf = 2" in text

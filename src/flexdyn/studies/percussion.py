@@ -13,8 +13,9 @@ damping), and writes:
 - ``summary.json`` and ``report.md`` answering the seed's question and testing its claim that
   "the greatest deviation occurs when joint accelerations are at their minimum".
 
-Both models start from the same undeformed pose at rest (as a multibody model started from its
-CAD geometry does): the flexible arm therefore also sags under gravity from t = 0.
+By default the flexible arm starts from the undeformed pose at rest (as a multibody model started
+from its CAD geometry does, the seed's case), so it also sags under gravity from t = 0; the study
+repeats the run from static equilibrium under gravity and reports both.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json, a
 from flexdyn.kinematics.serial import forward_kinematics
 from flexdyn.model.fields import TableReader, load_toml
 from flexdyn.model.material import Material
-from flexdyn.model.serial_arm import PolynomialSignal, SerialArm, beam_frame
+from flexdyn.model.serial_arm import SerialArm, beam_frame
 from flexdyn.model.serial_loader import serial_arm_from_dict
 from flexdyn.results import SimulationResult
 from flexdyn.rigid.serial_dynamics import inverse_dynamics_lagrange, inverse_dynamics_rnea
@@ -42,6 +43,7 @@ from flexdyn.studies.steel_pan import PanSetup, parse_pan
 FloatArray = NDArray[np.float64]
 
 STUDY_NAME = "percussion"
+START_STATES = ("undeformed", "static")
 GIF_EXAGGERATION = 10.0
 """The animation draws the flexible arm's deflection from the rigid one magnified this much."""
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "percussion_arm.toml"
@@ -75,15 +77,23 @@ class FlexibleSettings:
         Integrator step, s.
     rho_inf
         Spectral radius at infinite frequency of generalized-alpha, 1.
+    start
+        Initial state of the flexible arm: ``"undeformed"`` at rest (as a multibody model started
+        from its CAD geometry, the seed's case) or ``"static"`` (static equilibrium under gravity).
     """
 
     elements_per_link: tuple[int, ...]
     time_step: float = 5e-4
     rho_inf: float = 0.9
+    start: str = "undeformed"
+
+    def __post_init__(self) -> None:
+        if self.start not in START_STATES:
+            raise ModelError(f"flexible.start = {self.start!r} must be one of {', '.join(map(repr, START_STATES))}")
 
 
 def parse_flexible_settings(table: Any, n_links: int, source: str | None = None) -> FlexibleSettings:
-    """Read the optional ``[flexible]`` table (``elements_per_link``, ``time_step``, ``rho_inf``)."""
+    """Read the optional ``[flexible]`` table (``elements_per_link``, ``time_step``, ``rho_inf``, ``start``)."""
     if table is None:
         return FlexibleSettings(elements_per_link=(4,) * n_links)
     c = ProblemCollector(source)
@@ -98,9 +108,10 @@ def parse_flexible_settings(table: Any, n_links: int, source: str | None = None)
             elements = tuple(values)
     dt = r.quantity("time_step", "time", default=5e-4, positive=True)
     rho = r.number("rho_inf", default=0.9, minimum=0.0, maximum=1.0)
+    start = r.string("start", START_STATES, default="undeformed") or "undeformed"
     r.unknown_keys()
     c.raise_if_any()
-    return FlexibleSettings(elements_per_link=elements, time_step=dt, rho_inf=rho)
+    return FlexibleSettings(elements_per_link=elements, time_step=dt, rho_inf=rho, start=start)
 
 
 def load_percussion_model(path: str | Path | None = None) -> tuple[SerialArm, PanSetup, FlexibleSettings]:
@@ -216,24 +227,18 @@ def build_flexible_model(arm: SerialArm, settings: FlexibleSettings, *, stiffnes
 
 
 def flexible_analysis(
-    arm: SerialArm, settings: FlexibleSettings, *, t_end: float | None = None, stiffness_scale: float = 1.0
+    arm: SerialArm, settings: FlexibleSettings, *, t_end: float | None = None, stiffness_scale: float = 1.0,
+    start: str | None = None,
 ) -> SimulationResult:
     """Simulate the flexible arm with the nonlinear 3D engine (no damping) to ``t_end`` (default
     ``arm.end_time``). Returns the engine's `SimulationResult` (``point:tip``, ``point:<link>.end``,
-    ``joint_angle:<j>``, ``joint_torque:<j>``, ``stress_vm_max:<link>``, energies)."""
+    ``joint_angle:<j>``, ``joint_torque:<j>``, ``stress_vm_max:<link>``, energies). ``start``
+    overrides ``settings.start``."""
     from flexdyn.nonlinear.spatial.simulate3d import simulate
 
     model = build_flexible_model(arm, settings, stiffness_scale=stiffness_scale)
-    return simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, rho_inf=settings.rho_inf)
-
-
-def gravity_reference(arm: SerialArm, settings: FlexibleSettings) -> SimulationResult:
-    """The flexible arm held still in its start pose (every joint law zero) under gravity: the
-    sag and ringing that starting from the undeformed pose adds to the flexible result."""
-    from dataclasses import replace
-
-    still = tuple(PolynomialSignal(name=law.name, coefficients=(0.0,), duration=law.duration) for law in arm.joint_laws)
-    return flexible_analysis(replace(arm, joint_laws=still), settings)
+    return simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, rho_inf=settings.rho_inf,
+                    start=settings.start if start is None else start)  # type: ignore[arg-type]
 
 
 def start_frequencies(arm: SerialArm, settings: FlexibleSettings, n_modes: int = 6) -> FloatArray:
@@ -306,7 +311,7 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
     arm, pan, settings = load_percussion_model(model_path)
     if quick:
         settings = FlexibleSettings(elements_per_link=(1,) * arm.n_joints, time_step=max(settings.time_step, 2e-3),
-                                    rho_inf=settings.rho_inf)
+                                    rho_inf=settings.rho_inf, start=settings.start)
     n_dt = int(round(arm.end_time / settings.time_step))
     time = np.linspace(0.0, n_dt * settings.time_step, n_dt + 1)
     rigid = rigid_analysis(arm, time)
@@ -318,13 +323,15 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
     clearance = pan.clearance(rigid.tip[: k_move + 1])
 
     flex: SimulationResult | None = None
-    flex_still: SimulationResult | None = None
+    flex_other: SimulationResult | None = None
+    other_start = ""
     flex_reason = ""
     freqs: FloatArray | None = None
     if flexible:
         try:
             flex = flexible_analysis(arm, settings)
-            flex_still = gravity_reference(arm, settings)
+            other_start = "static" if settings.start == "undeformed" else "undeformed"
+            flex_other = flexible_analysis(arm, settings, start=other_start)
             freqs = start_frequencies(arm, settings)
         except ImportError as exc:
             flex_reason = f"the nonlinear 3D engine is not available ({exc})"
@@ -375,21 +382,24 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
         summary["first_frequencies_hz_at_start"] = [float(f) for f in (freqs if freqs is not None else [])]
         summary["max_joint_torque_flexible_Nm"] = [float(np.abs(flex[f"joint_torque:{n}"]).max()) for n in names]
         deviation = np.abs(np.linalg.norm(rigid.delta, axis=1) - np.linalg.norm(delta_flex, axis=1))
-        assert flex_still is not None
-        tip_s = np.asarray(flex_still["point:tip"])
-        sag = tip_s - tip_s[0]
-        E_motion = E + sag  # delta_flex ~ motion part + gravity sag of the still arm
-        summary["gravity_only"] = {
-            "what": "flexible arm held still in the start pose, released undeformed under gravity",
-            "max_tip_deflection_mm": float(np.linalg.norm(sag, axis=1).max() * 1e3),
-            "mean_tip_deflection_mm": {"x": float(sag[:, 0].mean() * 1e3), "y": float(sag[:, 1].mean() * 1e3), "z": float(sag[:, 2].mean() * 1e3)},
-            "max_abs_error_after_move_without_gravity_sag_mm": float(np.linalg.norm(E_motion[after], axis=1).max() * 1e3),
+        assert flex_other is not None
+        tip_o = np.asarray(flex_other["point:tip"])
+        E_other = rigid.delta - (tip_o - tip_o[0])
+        E_static, E_undeformed = (E_other, E) if other_start == "static" else (E, E_other)
+        tip_static = tip_o if other_start == "static" else tip_f
+        summary["start_states"] = {
+            "used_for_the_main_results": settings.start,
+            "static_sag_of_the_tip_at_t0_mm": float(np.linalg.norm(tip_static[0] - rigid.tip[0]) * 1e3),
+            "max_abs_error_after_move_mm": {
+                "undeformed": float(np.linalg.norm(E_undeformed[after], axis=1).max() * 1e3),
+                "static": float(np.linalg.norm(E_static[after], axis=1).max() * 1e3),
+            },
         }
         summary["claim_greatest_deviation_at_minimum_acceleration"] = {
             "deviation": "| |delta_rigid| - |delta_flexible| | (the seed's Fig. 8)",
             **_claim_test(time, deviation, rigid.qdd, arm.move_time),
             "error_norm": _claim_test(time, np.linalg.norm(E, axis=1), rigid.qdd, arm.move_time),
-            "error_norm_without_gravity_sag": _claim_test(time, np.linalg.norm(E_motion, axis=1), rigid.qdd, arm.move_time),
+            "error_norm_from_static_start": _claim_test(time, np.linalg.norm(E_static, axis=1), rigid.qdd, arm.move_time),
         }
         summary["flexible"].update({
             "elements_per_link": list(settings.elements_per_link), "time_step_s": settings.time_step,
@@ -484,8 +494,8 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
     else:
         verdict = f"spoils the strike: the tip can leave the note (half-width {half:.1f} mm)"
     f = s["flexible"]
-    g = s["gravity_only"]
-    cm = c["error_norm_without_gravity_sag"]
+    g = s["start_states"]
+    cm = c["error_norm_from_static_start"]
     lines += [
         f"Nonlinear 3D engine: geometrically exact beams, {f['elements_per_link']} elements per link, step "
         f"{f['time_step_s'] * 1e3:g} ms, generalized-alpha rho_inf = {f['rho_inf']:g}; {f['steps']} steps. Joint-angle "
@@ -498,9 +508,10 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
         f"(yield of the chosen 6061-T6: 276 MPa).",
         f"- Peak joint torques of the flexible model's drives: {_fmt(s['max_joint_torque_flexible_Nm'])} N m "
         "(the rigid ones above plus the elastic vibration the drives hold back).",
-        f"- Gravity alone (arm held still, released undeformed as both runs are): the tip sags and rings with up to "
-        f"{g['max_tip_deflection_mm']:.2f} mm (mean z {g['mean_tip_deflection_mm']['z']:.2f} mm). Removing that part, the "
-        f"error after the move is at most {g['max_abs_error_after_move_without_gravity_sag_mm']:.2f} mm.",
+        f"- Start state: the main results start {g['used_for_the_main_results']} at rest. Under gravity the tip sags "
+        f"{g['static_sag_of_the_tip_at_t0_mm']:.2f} mm statically; max |E| after the move is "
+        f"{g['max_abs_error_after_move_mm']['undeformed']:.2f} mm from the undeformed start and "
+        f"{g['max_abs_error_after_move_mm']['static']:.2f} mm from static equilibrium.",
         "",
         "## Answer to the seed's question",
         "",
@@ -519,7 +530,7 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
         f"t = {c['t_max_deviation_during_move_s']:.4f} s (acceleration norm {c['joint_acceleration_norm_there_during_move_rad_s2']:.1f} rad/s^2); "
         f"at the instant of minimum acceleration the deviation is {c['deviation_at_min_acceleration_mm']:.3f} mm.",
         "",
-        f"The same test on the motion-induced error (|E| with the gravity sag of the still arm removed): maximum "
+        f"The same test on |E| of the run started from static equilibrium (no gravity release): maximum "
         f"{cm['max_deviation_mm']:.3f} mm at t = {cm['t_max_deviation_s']:.4f} s (acceleration norm "
         f"{cm['joint_acceleration_norm_there_rad_s2']:.1f} rad/s^2); during the move maximum {cm['max_deviation_during_move_mm']:.3f} mm at "
         f"t = {cm['t_max_deviation_during_move_s']:.4f} s; at the minimum-acceleration instant {cm['deviation_at_min_acceleration_mm']:.3f} mm.",
@@ -533,23 +544,23 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
 
 
 def _claim_verdict(c: dict[str, Any]) -> str:
-    """Verdict on the seed's claim from the Fig. 8 deviation and the motion-induced error."""
+    """Verdict on the seed's claim from the Fig. 8 deviation and the error of the run from static equilibrium."""
     def holds(d: dict[str, Any]) -> bool:
         # the peak during the move lies within 20 ms of the minimum-acceleration instant, or the
         # deviation there is at least 90 % of that peak
         near = abs(d["t_max_deviation_during_move_s"] - d["t_min_joint_acceleration_during_move_s"]) < 0.02
         return near or d["deviation_at_min_acceleration_mm"] >= 0.9 * d["max_deviation_during_move_mm"]
 
-    fig8, motion = holds(c), holds(c["error_norm_without_gravity_sag"])
+    fig8, motion = holds(c), holds(c["error_norm_from_static_start"])
     if fig8 and motion:
         head = "**The claim holds** for this arm: the deviation peaks when the joint accelerations are smallest."
     elif not fig8 and not motion:
         head = ("**The claim does not hold** for this arm: during the move the deviation peaks where the joint "
-                "accelerations are large (the start of the move), not at their minimum in mid-move; both with and "
-                "without the gravity sag.")
+                "accelerations are large (the start of the move), not at their minimum in mid-move; from the "
+                "undeformed and from the static start alike.")
     else:
-        head = ("**The claim holds only in part**: " + ("the Fig. 8 deviation" if fig8 else "the motion-induced error")
-                + " peaks near minimum acceleration, the other does not.")
+        head = ("**The claim holds only in part**: " + ("the Fig. 8 deviation" if fig8 else "the error from the static start")
+                + " peaks near minimum acceleration, the other (" + ("static start" if fig8 else "Fig. 8 deviation") + ") does not.")
     tail = ""
     if c["t_max_deviation_s"] > 0.238:
         tail = (" Over the whole run the largest deviation comes after the joints stop, where the accelerations are "
