@@ -225,3 +225,14 @@ def test_batched_states_equal_single_states(forging, flexible: str) -> None:
             a, b = getattr(batch[i], key), getattr(one, key)
             assert a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-13 * max(1.0, float(np.abs(b).max(initial=0.0)))), key
         assert np.allclose(batch[i].T @ batch[i].T.T, one.T @ one.T.T, atol=1e-12)
+
+
+def test_frequencies_along_motion_match_the_run(boom) -> None:
+    from flexdyn.ked.simulate import frequencies_along_motion
+
+    mech, rigid = boom
+    times, lengths, freqs = frequencies_along_motion(mech, "lifting", flexible="all", n_samples=5, n_modes=3, rigid=rigid)
+    r = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=400)
+    k = np.searchsorted(r.time, times[:-1])
+    assert np.allclose(freqs[:-1, 0], r["frequency:1"][k], rtol=1e-10)
+    assert np.all(np.diff(freqs, axis=1) > 0) and set(lengths) == {"lift"}

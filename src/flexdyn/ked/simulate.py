@@ -501,3 +501,42 @@ def simulate_ked(
         **solver_options,
     )
     return to_result(run)
+
+
+def frequencies_along_motion(
+    mechanism: Mechanism,
+    case: str | LoadCase | None = None,
+    *,
+    flexible: str | Sequence[str] = "all",
+    n_samples: int = 50,
+    n_modes: int = 6,
+    rigid: RigidMotion | None = None,
+) -> tuple[FloatArray, dict[str, FloatArray], FloatArray]:
+    """Natural frequencies of the instantaneous structure along a load case's motion.
+
+    Returns
+    -------
+    times
+        (n,) s, ``n_samples`` instants spread over the rigid grid.
+    lengths
+        Cylinder name -> pin-to-pin length at those instants, (n,) m (to plot against stroke).
+    frequencies
+        (n, n_modes) Hz, ascending per instant.
+
+    For ``flexdyn modes MODEL --case NAME --along-motion``.
+    """
+    case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
+    if rigid is None:
+        rigid = solve_rigid_motion(mechanism, case_obj.name)
+    structure = build_structure(mechanism, case_obj, flexible)
+    n_t = len(rigid.time)
+    idx = np.unique(np.round(np.linspace(0, n_t - 1, max(2, min(n_samples, n_t)))).astype(np.int64))
+    with single_blas_thread(structure.n_dof <= 1000):
+        states = structure.states(rigid.q[idx], rigid.qd[idx], rigid.qdd[idx], rigid.time[idx])
+        _, _, modes = _batch_solve(states)
+    r = modes[0][0].shape[0]
+    if not 1 <= n_modes <= r:
+        raise ModelError(f"KED: n_modes = {n_modes} must lie in [1, {r}] (the structure's free DOFs)")
+    freqs = np.array([m[0][:n_modes] for m in modes]) / (2 * np.pi)
+    lengths = {c.name: rigid.cylinder_length(c.name)[idx] for c in mechanism.cylinders}
+    return rigid.time[idx], lengths, freqs
