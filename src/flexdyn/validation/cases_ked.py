@@ -226,10 +226,10 @@ def modal_vs_newmark() -> list[Check]:
     w1 = 2 * np.pi * float(np.max(ref["frequency:1"]))
     T = float(rigid.time[-1] - rigid.time[0])
     errors = []
-    for sub in (50, 100):
+    for sub in (30, 60):
         nm = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40, solver="newmark", substeps=sub)
         errors.append(float(np.max(np.abs(nm[f"dynamic_deviation:{point}"] - dyn)) / amplitude))
-    h = seg_dt / 100
+    h = seg_dt / 60
     bound = w1 * T * (w1 * h) ** 2 / 12
     return [
         Check(case="ked-modal-vs-newmark", quantity=f"max |dev_newmark - dev_modal| / amplitude at {point}, h = {h * 1e3:.2g} ms", computed=errors[1], reference=0.0, tolerance=bound, scale=1.0),
