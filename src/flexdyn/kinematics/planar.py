@@ -96,6 +96,9 @@ class ConstraintGroup:
     bodies: tuple[str, ...]
 
 
+_ZERO3 = np.zeros(3)
+
+
 def _rot(theta: FloatArray, s: FloatArray) -> FloatArray:
     """``A(theta) s`` for stacked angles (..,) and vectors (.., 2)."""
     c, sn = np.cos(theta), np.sin(theta)
@@ -114,7 +117,7 @@ class Attachments:
         Body-frame (or, for the ground, global) coordinates, (k, 2) m.
     """
 
-    __slots__ = ("body", "s", "on", "b", "col_x", "col_y", "col_t")
+    __slots__ = ("body", "s", "on", "b", "col_x", "col_y", "col_t", "_ix", "_iy", "_it")
 
     def __init__(self, body: IntArray, s: FloatArray) -> None:
         self.body = np.asarray(body, dtype=np.int64)
@@ -124,33 +127,39 @@ class Attachments:
         self.col_x = 3 * self.b
         self.col_y = 3 * self.b + 1
         self.col_t = 3 * self.b + 2
+        # indices into q extended by three zeros: the ground reads (0, 0, 0), so that a ground
+        # point's position is s, its A s is s and its velocity zero, without branching
+        self._ix = np.where(self.on, self.col_x, -3)
+        self._iy = np.where(self.on, self.col_y, -2)
+        self._it = np.where(self.on, self.col_t, -1)
 
     def positions(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Global positions (k, 2) and ``A s`` (k, 2) (``A s`` is zero for ground points)."""
-        theta = q[self.col_t] * self.on
+        """Global positions (k, 2) and ``A s`` (k, 2); for ground points ``A s = s``."""
+        qe = np.concatenate((q, _ZERO3))
+        theta = qe[self._it]
         c, sn = np.cos(theta), np.sin(theta)
         sx, sy = self.s[:, 0], self.s[:, 1]
         As = np.empty_like(self.s)
         As[:, 0] = c * sx - sn * sy
         As[:, 1] = sn * sx + c * sy
         pos = np.empty_like(self.s)
-        pos[:, 0] = np.where(self.on, q[self.col_x] + As[:, 0], sx)
-        pos[:, 1] = np.where(self.on, q[self.col_y] + As[:, 1], sy)
-        As *= self.on[:, None]
+        pos[:, 0] = qe[self._ix] + As[:, 0]
+        pos[:, 1] = qe[self._iy] + As[:, 1]
         return pos, As
 
     def velocities(self, qd: FloatArray, As: FloatArray) -> FloatArray:
         """Global velocities (k, 2): ``r' + B s theta'`` with ``B s = perp(A s)``."""
-        w = qd[self.col_t]
+        qe = np.concatenate((qd, _ZERO3))
+        w = qe[self._it]
         v = np.empty_like(As)
-        v[:, 0] = qd[self.col_x] - As[:, 1] * w
-        v[:, 1] = qd[self.col_y] + As[:, 0] * w
-        return v * self.on[:, None]
+        v[:, 0] = qe[self._ix] - As[:, 1] * w
+        v[:, 1] = qe[self._iy] + As[:, 0] * w
+        return v
 
     def quadratic(self, qd: FloatArray, As: FloatArray) -> FloatArray:
         """Velocity-dependent acceleration ``-A s theta'^2`` (k, 2)."""
-        w = qd[self.col_t] * self.on
-        return -As * (w**2)[:, None]
+        w = np.concatenate((qd, _ZERO3))[self._it]
+        return -As * (w * w)[:, None]
 
     def subset(self, index: IntArray) -> Attachments:
         return Attachments(self.body[index], self.s[index])
@@ -480,6 +489,9 @@ def compile_system(mech: Mechanism, case: LoadCase) -> ConstraintSystem:
 
 # ---------------------------------------------------------------------------------------------
 # linear algebra on the scaled Jacobian
+_GETRS = sla.lapack.dgetrs
+
+
 class ScaledLU:
     """LU factors of ``Dr J Dc`` (rows scaled to m, rotation columns to m) with its rcond."""
 
@@ -501,12 +513,12 @@ class ScaledLU:
 
     def solve(self, b: FloatArray) -> FloatArray:
         """``x`` with ``J x = b``."""
-        y = sla.lu_solve((self.lu, self.piv), b / self.row_scale, check_finite=False)
+        y, _ = _GETRS(self.lu, self.piv, b / self.row_scale, trans=0)
         return np.asarray(y * self.col_scale)
 
     def solve_transposed(self, b: FloatArray) -> FloatArray:
         """``x`` with ``J^T x = b``."""
-        y = sla.lu_solve((self.lu, self.piv), b * self.col_scale, trans=1, check_finite=False)
+        y, _ = _GETRS(self.lu, self.piv, b * self.col_scale, trans=1)
         return np.asarray(y / self.row_scale)
 
 
