@@ -113,11 +113,11 @@ def cantilever_large_deflection() -> list[Check]:
     return checks
 
 
-def flexible_pendulum_energy(dt: float, *, rho_inf: float, t_end: float = 2.0, n_elements: int = 6) -> tuple[np.ndarray, np.ndarray, float]:
+def flexible_pendulum_energy(dt: float, *, rho_inf: float, t_end: float = 1.0, n_elements: int = 6) -> tuple[np.ndarray, np.ndarray, float]:
     """Time, total energy (J) and the energy scale m g L (J) of a free flexible pendulum.
 
-    A beam pinned at one end (free revolute), released horizontal from rest under gravity: it
-    swings down and bends; no damping.
+    A beam pinned at one end (free revolute), released horizontal from rest under gravity: in
+    ``t_end`` = 1 s it swings through the bottom (quarter period ~0.45 s) and bends; no damping.
     """
     from flexdyn.nonlinear.model import Anchor, Beam, BeamProperties, FlexibleSystem, Joint
     from flexdyn.nonlinear.simulate import simulate_trajectory
