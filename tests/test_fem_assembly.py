@@ -90,3 +90,26 @@ def test_everything_fixed_is_an_error() -> None:
         constraint_map(3, [0, 1, 2])
     with pytest.raises(ModelError, match=r"must lie in \[0, 3\)"):
         constraint_map(3, [5])
+
+
+def test_axial_springs_resist_only_stretching() -> None:
+    from flexdyn.fem import frame2d, frame3d
+
+    rng = np.random.default_rng(7)
+    for dim, module in ((2, frame2d), (3, frame3d)):
+        p1 = rng.normal(size=(10, dim))
+        p2 = p1 + rng.normal(size=(10, dim))
+        k = rng.uniform(1e6, 1e8, 10)
+        Ks = module.spring_stiffness(p1, p2, k)
+        e = (p2 - p1) / np.linalg.norm(p2 - p1, axis=1)[:, None]
+        # stretching by delta along the axis stores k delta^2 / 2
+        u = np.concatenate([np.zeros_like(e), 1e-3 * e], axis=1)
+        np.testing.assert_allclose(np.einsum("ei,eij,ej->e", u, Ks, u), k * 1e-6, rtol=1e-12)
+        # rigid translation and (to first order) a perpendicular end motion store nothing
+        t = rng.normal(size=dim)
+        u = np.concatenate([np.broadcast_to(t, e.shape), np.broadcast_to(t, e.shape)], axis=1)
+        assert np.abs(np.einsum("ei,eij,ej->e", u, Ks, u)).max() < 1e-6 * k.max() * t @ t
+        perp = rng.normal(size=e.shape)
+        perp -= np.sum(perp * e, axis=1)[:, None] * e
+        u = np.concatenate([np.zeros_like(e), perp], axis=1)
+        assert np.abs(np.einsum("ei,eij,ej->e", u, Ks, u)).max() < 1e-6 * k.max()

@@ -42,6 +42,7 @@ __all__ = [
     "element_matrices",
     "end_forces",
     "geometric_stiffness",
+    "spring_stiffness",
 ]
 
 
@@ -310,3 +311,26 @@ def geometric_stiffness(N: ArrayLike, L: ArrayLike) -> FloatArray:
         for j, v in zip((1, 2, 4, 5), vals):
             g[:, i, j] = v * c
     return g
+
+
+def spring_stiffness(xy1: ArrayLike, xy2: ArrayLike, k: ArrayLike) -> FloatArray:
+    """Axial springs between two points (e.g. locked hydraulic cylinders), global axes.
+
+    Parameters
+    ----------
+    xy1, xy2
+        End coordinates, m, (n, 2).
+    k
+        Axial stiffness, N/m, scalar or (n,) (`flexdyn.hydraulics.HydraulicCylinder.stiffness`).
+
+    Returns
+    -------
+    ndarray, shape (n, 4, 4)
+        ``k [e e^T, -e e^T; -e e^T, e e^T]`` on the translations ``[u1 v1 u2 v2]``, with ``e`` the
+        unit vector from end 1 to end 2. It resists only the change of length, to first order.
+    """
+    L, c, s = direction_cosines(xy1, xy2)
+    k_ = np.broadcast_to(np.asarray(k, dtype=float), L.shape)
+    e = np.stack([c, s], axis=1)
+    ee = k_[:, None, None] * e[:, :, None] * e[:, None, :]
+    return np.block([[ee, -ee], [-ee, ee]])

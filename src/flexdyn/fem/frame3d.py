@@ -52,6 +52,7 @@ __all__ = [
     "geometric_stiffness",
     "shear_parameters",
     "bending_shape_functions",
+    "spring_stiffness",
 ]
 
 # DOF indices of the two bending planes, as [v1, theta1, v2, theta2]
@@ -403,3 +404,15 @@ def geometric_stiffness(N: ArrayLike, L: ArrayLike, A: ArrayLike, Iy: ArrayLike,
     for i, j, s in ((3, 3, 1), (9, 9, 1), (3, 9, -1), (9, 3, -1)):
         g[:, i, j] += s * t
     return g
+
+
+def spring_stiffness(xyz1: ArrayLike, xyz2: ArrayLike, k: ArrayLike) -> FloatArray:
+    """Axial springs between two points, global axes, (n, 6, 6) on ``[ux1 uy1 uz1 ux2 uy2 uz2]``.
+
+    ``k`` in N/m, scalar or (n,); see `flexdyn.fem.frame2d.spring_stiffness`.
+    """
+    L, R = local_axes(xyz1, xyz2)
+    k_ = np.broadcast_to(np.asarray(k, dtype=float), L.shape)
+    e = R[:, 0, :]
+    ee = k_[:, None, None] * e[:, :, None] * e[:, None, :]
+    return np.block([[ee, -ee], [-ee, ee]])
