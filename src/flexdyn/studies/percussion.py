@@ -435,7 +435,7 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
             yield_stress = arm.links[0].material.yield_stress if arm.links[0].material is not None else None
             save(pp.plot_von_mises(time, stresses, move_time=arm.move_time, yield_stress=yield_stress), "von_mises.png")
         pp.animate_arm(work / "arm_motion.gif", time, rigid.origins, note_centres, pan.placement.origin, pan.layout.rim_radius,
-                       flexible_points=flex_points, n_frames=12 if quick else 60, dpi=60 if quick else 100,
+                       flexible_points=flex_points, n_frames=12 if quick else 41, dpi=60 if quick else 80,
                        flexible_label=f"flexible arm (deflection x{GIF_EXAGGERATION:g})")
         header = ["time_s"] + [f"q_{n} [rad]" for n in names] + [f"tau_{n} [N m]" for n in names] + ["tip_x [m]", "tip_y [m]", "tip_z [m]"]
         cols = [time] + [rigid.q[:, j] for j in range(arm.n_joints)] + [rigid.torque[:, j] for j in range(arm.n_joints)] + [rigid.tip[:, k] for k in range(3)]
