@@ -236,3 +236,20 @@ def test_frequencies_along_motion_match_the_run(boom) -> None:
     k = np.searchsorted(r.time, times[:-1])
     assert np.allclose(freqs[:-1, 0], r["frequency:1"][k], rtol=1e-10)
     assert np.all(np.diff(freqs, axis=1) > 0) and set(lengths) == {"lift"}
+
+
+def test_damped_split_agrees_with_damped_plain_recursion(boom) -> None:
+    """With modal damping the split must add -C z_s' to the remainder's load; then split and
+    plain recursions still converge to one solution, and the ringing after the stop decays."""
+    mech, rigid = boom
+    point = rigid.case.end_effector
+    kw = dict(flexible="all", rigid=rigid, damping_ratio=0.05)
+    split = simulate_ked(mech, "lifting", n_segments=40, **kw)[f"dynamic_deviation:{point}"]
+    plain = simulate_ked(mech, "lifting", n_segments=400, split="none", **kw)[f"dynamic_deviation:{point}"]
+    amp = np.max(np.abs(plain))
+    assert np.max(np.abs(split - plain)) <= 0.05 * amp
+    t = rigid.time
+    late = np.abs(split[t > 3.7]).max()
+    early = np.abs(split[(t > 3.0) & (t < 3.3)]).max()
+    # zeta = 0.05 at ~9 Hz: the envelope falls by exp(-zeta w 0.5 s) ~ 0.24 from 3.2 to 3.7 s
+    assert late < 0.5 * early

@@ -193,6 +193,7 @@ def run_ked(
         rigid = solve_rigid_motion(mechanism, case_obj.name, progress=progress)
     elif rigid.case.name != case_obj.name or rigid.mechanism is not mechanism:
         raise ModelError(f"KED: the rigid motion given is of case '{rigid.case.name}', not '{case_obj.name}'")
+    build_start = _time.perf_counter()
     structure = build_structure(mechanism, case_obj, flexible)
     grid = rigid.time
     n_t = len(grid)
@@ -225,7 +226,7 @@ def run_ked(
         z_qs, z_grav, modes = _batch_solve(states)
     if bar is not None:
         bar.update(len(idx))
-    build_time = _time.perf_counter() - start
+    build_time = _time.perf_counter() - build_start
 
     # pieces: runs of segments between acceleration jumps; a jump interval is one plain segment
     jump_seg = set(int(j) for j in np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1)))
@@ -254,6 +255,9 @@ def run_ked(
     if solver == "newmark":
         opts.setdefault("n_frequencies", min(n_frequencies, states[0].T.shape[1]))
     last_options: dict[str, Any] = {}
+    zeta_opt = solver_options.get("damping_ratio", 0.0)
+    zeta_arr = np.atleast_1d(np.asarray(zeta_opt, dtype=float))
+    zeta: FloatArray | None = zeta_arr if np.any(zeta_arr > 0) else None
     for p0, p1, use_split in pieces:
         sl = slice(int(idx[p0]), int(idx[p1]) + 1)
         out_t = grid[sl]
@@ -263,8 +267,21 @@ def run_ked(
             # matrices then act on the small remainder w only
             spline = CubicSpline(times_p, z_qs[p0 : p1 + 1], axis=0)
             acc_s = spline(times_p, 2)
+            vel_s = spline(times_p, 1)
+            loads = [-(states[j].M @ acc_s[i]) for i, j in enumerate(range(p0, p1 + 1))]
+            if zeta is not None:
+                # modal damping acts on the whole velocity: -C z_s' joins the load of w
+                for i, j in enumerate(range(p0, p1 + 1)):
+                    omega_j, phi_j = modes[j]
+                    mphi = states[j].M @ phi_j
+                    z_j = np.zeros_like(omega_j)
+                    if len(zeta) == 1:
+                        z_j[:] = zeta[0]
+                    else:  # per kept mode; dropped modes undamped, as in the modal solver
+                        z_j[: len(zeta)] = zeta[: len(z_j)]
+                    loads[i] = loads[i] - mphi @ (2.0 * z_j * omega_j * (mphi.T @ vel_s[i]))
             mats = [
-                SegmentMatrices(M=states[j].M, K=states[j].K, P=-(states[j].M @ acc_s[i]), T=states[j].T, modes=modes[j], label=states[j].label)
+                SegmentMatrices(M=states[j].M, K=states[j].K, P=loads[i], T=states[j].T, modes=modes[j], label=states[j].label)
                 for i, j in enumerate(range(p0, p1 + 1))
             ]
             base_z, base_v = spline(out_t), spline(out_t, 1)
