@@ -112,3 +112,17 @@ def test_mechanism_is_reported() -> None:
     Kg = assemble(9, dofs, K)
     with pytest.raises(SolverError, match="the structure can move as a mechanism"):
         solve_static(Kg, np.ones(9), constraint_map(9, [0, 1]))  # pinned only: free rotation
+
+
+def test_box_corner_carries_bredt_torsion_and_biaxial_bending() -> None:
+    h, b, tw, tf = 0.12, 0.08, 0.004, 0.006
+    box = HollowRectangleSection(name="box", height=h, width=b, web_thickness=tw, flange_thickness=tf)
+    My, Mz, T = 300.0, 500.0, 400.0
+    st = section_stresses(box, np.array([0.0, 0.0, 0.0, T, My, Mz]))
+    Am = (h - tf) * (b - tw)
+    sigma = My * (b / 2) / box.Iy + Mz * (h / 2) / box.Iz  # corner (-h/2, +b/2): both tensile
+    tau = T / (2 * Am * min(tw, tf))
+    assert st.max_von_mises == pytest.approx(math.sqrt(sigma**2 + 3 * tau**2), rel=1e-12)
+    # the tensile (-h/2, +b/2) and the compressed (+h/2, -b/2) corners tie
+    assert st.labels[int(st.critical_point)] in ("corner-+", "corner+-")
+    assert st.sigma[st.labels.index("corner-+")] == pytest.approx(sigma)

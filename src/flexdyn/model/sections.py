@@ -252,15 +252,18 @@ class HollowRectangleSection(Section):
         Qy = (h * b**2 - hi * bi**2) / 8.0
         s_y = Qz / (Iz * 2 * tw)  # Vy carried by the two webs
         s_z = Qy / (Iy * 2 * tf)
+        # Bredt's shear flow T / (2 Am) runs round the whole wall, corners included, where the
+        # biaxial bending stress peaks; the thinner wall meeting there governs.
+        c_corner = 1 / (2 * Am * min(tw, tf))
         pts = (
             StressPoint("top", h / 2, 0.0, c_T=1 / (2 * Am * tf), c_Vz=s_z),
             StressPoint("bottom", -h / 2, 0.0, c_T=1 / (2 * Am * tf), c_Vz=-s_z),
             StressPoint("right", 0.0, b / 2, c_T=1 / (2 * Am * tw), c_Vy=-s_y),
             StressPoint("left", 0.0, -b / 2, c_T=1 / (2 * Am * tw), c_Vy=s_y),
-            StressPoint("corner++", h / 2, b / 2),
-            StressPoint("corner+-", h / 2, -b / 2),
-            StressPoint("corner-+", -h / 2, b / 2),
-            StressPoint("corner--", -h / 2, -b / 2),
+            StressPoint("corner++", h / 2, b / 2, c_T=c_corner),
+            StressPoint("corner+-", h / 2, -b / 2, c_T=c_corner),
+            StressPoint("corner-+", -h / 2, b / 2, c_T=c_corner),
+            StressPoint("corner--", -h / 2, -b / 2, c_T=c_corner),
         )
         Asy = 2 * h * tw
         Asz = 2 * b * tf
