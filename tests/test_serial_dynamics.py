@@ -161,3 +161,19 @@ def test_single_pendulum_closed_form() -> None:
 def test_wrong_shape_names_the_rule() -> None:
     with pytest.raises(ValueError, match="one value per joint"):
         inverse_dynamics_rnea(generic_arm(), np.zeros(3), np.zeros(3), np.zeros(3))
+
+
+def test_rigid_run_result_carries_named_signals() -> None:
+    from flexdyn.rigid.serial_dynamics import simulate_serial_rigid
+
+    arm = generic_arm()
+    res = simulate_serial_rigid(arm, n_samples=101)
+    assert res.method == "rigid" and res.time[0] == 0.0 and res.time[-1] == pytest.approx(0.4)
+    assert np.any(np.isclose(res.time, 0.238, atol=1e-15))  # the grid contains the end of the move
+    q, qd, qdd = arm.joint_motion(res.time)
+    tau = inverse_dynamics_rnea(arm, q, qd, qdd)
+    for j, law in enumerate(arm.joint_laws):
+        np.testing.assert_array_equal(res[f"joint_torque:{law.name}"], tau[:, j])
+    np.testing.assert_allclose(res["point:tip"], tool_path(arm, q), atol=0)
+    header, _ = res.columns()
+    assert "point:tip_x [m]" in header and "joint_torque:j0 [N m]" in header

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from flexdyn.kinematics.serial import forward_kinematics, point_jacobians, point_positions
 from flexdyn.model.serial_arm import SerialArm
+from flexdyn.results import SimulationResult, SolverStats
 
 FloatArray = NDArray[np.float64]
 
@@ -35,6 +36,7 @@ __all__ = [
     "kinetic_energy",
     "potential_energy",
     "tool_path",
+    "simulate_serial_rigid",
 ]
 
 
@@ -232,3 +234,44 @@ def tool_path(arm: SerialArm, q: FloatArray) -> FloatArray:
     q = _as_batch(q, arm.n_joints, "q")
     frames = forward_kinematics(arm.dh, q)
     return point_positions(frames, arm.n_joints, arm.tool)
+
+
+def simulate_serial_rigid(arm: SerialArm, *, n_samples: int = 401) -> SimulationResult:
+    """Rigid-body run of a serial arm following its joint laws, as a `SimulationResult`.
+
+    Parameters
+    ----------
+    arm
+        The arm; sampled from 0 to ``arm.end_time`` on a grid that contains ``arm.move_time``.
+    n_samples
+        Number of time samples (>= 3).
+
+    Returns
+    -------
+    SimulationResult
+        Method ``"rigid"`` with ``joint_angle:<j>`` (rad), ``joint_velocity:<j>`` (rad/s),
+        ``joint_acceleration:<j>`` (rad/s^2), ``joint_torque:<j>`` (N m, RNEA, gravity included),
+        ``point:<link>.end`` (D-H frame origins, m) and ``point:tip`` (tool point, m).
+    """
+    import time as _time
+
+    start = _time.perf_counter()
+    t = arm.time_grid(n_samples)
+    q, qd, qdd = arm.joint_motion(t)
+    tau = inverse_dynamics_rnea(arm, q, qd, qdd)
+    frames = forward_kinematics(arm.dh, q)
+    signals: dict[str, FloatArray] = {}
+    units: dict[str, str] = {}
+    for j, law in enumerate(arm.joint_laws):
+        for kind, values, unit in (("joint_angle", q, "rad"), ("joint_velocity", qd, "rad/s"),
+                                   ("joint_acceleration", qdd, "rad/s^2"), ("joint_torque", tau, "N m")):
+            signals[f"{kind}:{law.name}"] = values[:, j]
+            units[f"{kind}:{law.name}"] = unit
+    for i, link in enumerate(arm.links):
+        signals[f"point:{link.name}.end"] = frames[:, i + 1, :3, 3]
+        units[f"point:{link.name}.end"] = "m"
+    signals["point:tip"] = point_positions(frames, arm.n_joints, arm.tool)
+    units["point:tip"] = "m"
+    stats = SolverStats(steps=len(t), wall_time_s=_time.perf_counter() - start, message="closed-form joint laws, RNEA")
+    return SimulationResult(method="rigid", time=t, signals=signals, units=units,
+                            meta={"model": arm.name, "move_time_s": arm.move_time, "end_time_s": arm.end_time}, stats=stats)
