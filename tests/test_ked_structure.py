@@ -253,3 +253,32 @@ def test_damped_split_agrees_with_damped_plain_recursion(boom) -> None:
     early = np.abs(split[(t > 3.0) & (t < 3.3)]).max()
     # zeta = 0.05 at ~9 Hz: the envelope falls by exp(-zeta w 0.5 s) ~ 0.24 from 3.2 to 3.7 s
     assert late < 0.5 * early
+
+
+def test_slider_motor_and_external_force_paths() -> None:
+    """The slider-crank with its connecting rod as a steel tube: a slider (guide), a driven pin
+    and an external force with a time scale all enter the structure; the batched and single
+    assemblies agree, the structure is held (no mechanism mode), and the run is finite."""
+    import tomllib
+
+    from flexdyn.model.mechanism_loader import mechanism_from_dict
+
+    data = tomllib.loads((EXAMPLES / "slider_crank.toml").read_text())
+    data["materials"] = {"steel": {"E": "206 GPa", "nu": 0.3, "rho": "7850 kg/m^3"}}
+    data["sections"] = {"tube": {"type": "hollow_circle", "outer_radius": "8 mm", "inner_radius": "6 mm"}}
+    data["bodies"]["rod"] = {"type": "member", "segments": [["B", "P"]], "section": "tube", "material": "steel", "elements": 4}
+    mech = mechanism_from_dict(data)
+    rigid = solve_rigid_motion(mech, "spin_up")
+    structure = build_structure(mech, rigid.case, "all")
+    assert len(structure.slider_att) == 1 and len(structure.motor_a) == 1 and len(structure.force_att) == 1
+    idx = np.array([0, 60, 125, 200, 250])
+    scales = rigid.mass_model.force_scale(rigid.time)[:, idx].T
+    batch = structure.states(rigid.q[idx], rigid.qd[idx], rigid.qdd[idx], rigid.time[idx], force_scales=scales)
+    for i, k in enumerate(idx):
+        one = structure.state(rigid.q[k], rigid.qd[k], rigid.qdd[k], float(rigid.time[k]), force_scale=scales[i])
+        for key in ("M", "K", "P"):
+            assert np.allclose(getattr(batch[i], key), getattr(one, key), rtol=0, atol=1e-12 * np.abs(getattr(one, key)).max())
+        assert np.allclose(batch[i].T @ batch[i].T.T, one.T @ one.T.T, atol=1e-12)
+    r = simulate_ked(mech, "spin_up", flexible="all", rigid=rigid)
+    assert np.all(r["frequency:1"] > 100.0)
+    assert np.all(np.isfinite(r["deviation:P"])) and np.max(np.abs(r["deviation:P"])) > 0
