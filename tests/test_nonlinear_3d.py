@@ -145,3 +145,36 @@ def test_planar_two_link_chain_in_3d_equals_the_2d_engine():
         assert np.allclose(r2[f"joint_angle:{j}"], r3[f"joint_angle:{j}"], atol=1e-9)
     sf2, sf3 = r2["section_force:root"], r3["section_force:root"]
     assert np.allclose(sf2[:, [0, 1, 2]], sf3[:, [0, 1, 5]], rtol=0, atol=1e-3 * np.abs(sf2).max())
+
+
+def test_spatial_flexible_pendulum_conserves_energy_at_second_order():
+    # a flexible beam with a rigid end body welded at an offset (clamp between bodies), hinged
+    # about a tilted axis under gravity: a genuinely 3D swing. With rho_inf = 1 the energy error
+    # is O(h^2): observed order 2 +- 0.2 over h = 4 -> 2 ms, and the drift stays < 1e-4 m g L
+    # (measured 9e-6); with rho_inf = 0.9 the energy never grows beyond Newton tolerance
+    from flexdyn.nonlinear.model import RigidBody
+    from flexdyn.nonlinear.simulate import simulate_trajectory
+
+    props = BeamProperties(EA=1e5, GAy=1e5, GAz=1e5, EIz=100.0, EIy=60.0, GJ=50.0, rhoA=1.0, rhoIz=1e-4, rhoIy=1e-4,
+                           rhoJ=2e-4)
+    model = FlexibleSystem(
+        name="spatial flexible pendulum", dim=3, gravity=(0.0, 0.0, -9.81),
+        beams=(Beam(name="b", start=(0, 0, 0), end=(1, 0, 0), n_elements=4, properties=props),),
+        bodies=(RigidBody(name="w", mass=0.3, inertia=(0.002, 0.001, 0.003), position=(1.05, 0, 0)),),
+        joints=(Joint(name="pivot", kind="revolute", b=Anchor(body="b", end="start"), axis=(0.0, 0.6, 0.8)),
+                Joint(name="weld", kind="clamp", a=Anchor(body="b", end="end"), b=Anchor(body="w", offset=(-0.05, 0, 0)))),
+    )
+    scale = 1.3 * 9.81  # m g L of beam + body, J
+
+    def drift(dt: float, rho: float) -> tuple[float, float]:
+        system, traj = simulate_trajectory(model, t_end=0.4, dt=dt, rho_inf=rho, newton_tol=1e-11)
+        E = np.array([system.kinetic_energy(v) + system.strain_energy(q) + system.gravity_potential(q)
+                      for q, v in zip(traj.q, traj.v)])
+        return float(np.abs(E - E[0]).max() / scale), float((E - E[0]).max() / scale)
+
+    d4, _ = drift(4e-3, 1.0)
+    d2, _ = drift(2e-3, 1.0)
+    assert abs(np.log2(d4 / d2) - 2.0) < 0.2
+    assert d2 < 1e-4
+    _, gain = drift(4e-3, 0.9)
+    assert gain < 1e-8

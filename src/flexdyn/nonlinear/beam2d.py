@@ -148,15 +148,6 @@ def internal_forces(
     return f, K, Cd
 
 
-def K_material(Be: FloatArray, Bg: FloatArray, Bk: FloatArray, L0: FloatArray, EA: FloatArray, GA: FloatArray, EI: FloatArray) -> FloatArray:
-    """Material part L0 B^T D B of the tangent, (ne, 6, 6)."""
-    return (
-        (EA * L0)[:, None, None] * Be[:, :, None] * Be[:, None, :]
-        + (GA * L0)[:, None, None] * Bg[:, :, None] * Bg[:, None, :]
-        + (EI * L0)[:, None, None] * Bk[:, :, None] * Bk[:, None, :]
-    )
-
-
 def consistent_mass(L0: FloatArray, rhoA: FloatArray, rhoI: FloatArray) -> FloatArray:
     """Constant consistent mass matrices (ne, 6, 6), kg and kg m^2."""
     ne = L0.shape[0]
