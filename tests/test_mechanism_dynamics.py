@@ -10,7 +10,7 @@ import pytest
 from flexdyn.model.mechanism_loader import mechanism_from_dict
 from flexdyn.results import SimulationResult
 from flexdyn.rigid.simulate import simulate_rigid, solve_rigid_motion
-from flexdyn.validation.cases_mechanism import BOOM_L0, boom_dict, fourbar_dict, slider_crank_dict
+from flexdyn.validation.cases_mechanism import BOOM_L0, boom_dict, fourbar_dict, rotating_guide_dict, slider_crank_dict
 
 G = 9.81
 
@@ -136,3 +136,26 @@ def test_simulation_result_signals_follow_the_naming_convention():
     np.testing.assert_allclose(result["joint_force:guide"][:, 0], 0.0, atol=1e-12)
     header, cols = result.columns()
     assert header[0] == "time_s" and len(header) == len(cols)
+
+
+def test_slider_on_a_rotating_guide_matches_polar_kinematics_and_coriolis_force():
+    omega, r0, rate, m = 1.5, 0.6, 0.3, 2.5
+    motion = solve_rigid_motion(mechanism_from_dict(rotating_guide_dict(omega, r0, rate)))
+    t = motion.time
+    r, phi = r0 + rate * t, omega * t
+    P = motion.point_position("P", "slider")
+    np.testing.assert_allclose(P, np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1), atol=1e-10)
+    q, qd, qdd = motion.body_state("slider")
+    np.testing.assert_allclose(q[:, 2], phi, atol=1e-10)  # the slider turns with its guide
+    # polar accelerations: radial r'' - r w^2 (from the cylinder), transverse 2 r' w (the guide)
+    F = motion.cylinder_force("push")
+    np.testing.assert_allclose(-F, m * (0.0 - r * omega**2), rtol=1e-9)
+    normal_force = -motion.multiplier("guide", ("slider",))[:, 0]  # along the rotated normal
+    np.testing.assert_allclose(normal_force, m * 2 * rate * omega, rtol=1e-9)
+    # no angular acceleration: the reaction moment on the slider vanishes
+    np.testing.assert_allclose(motion.multiplier("guide", ("slider",))[:, 1], 0.0, atol=1e-9)
+    # the motor supplies the Coriolis moment: tau = d/dt (J_O omega) = 2 m r r' omega
+    np.testing.assert_allclose(motion.motor_torque("O"), 2 * m * r * rate * omega, rtol=1e-9)
+    result = simulate_rigid(mechanism_from_dict(rotating_guide_dict(omega, r0, rate)))
+    n = np.stack([-np.sin(phi), np.cos(phi)], axis=1)
+    np.testing.assert_allclose(result["joint_force:guide"], normal_force[:, None] * n, atol=1e-9)

@@ -16,6 +16,7 @@ from flexdyn.validation.cases_mechanism import (
     boom_dict,
     fourbar_dict,
     freudenstein,
+    rotating_guide_dict,
     slider_crank_dict,
 )
 
@@ -218,3 +219,21 @@ def test_sparse_and_dense_solvers_agree_and_both_detect_singularity():
     data["cylinders"]["lift"].update(min_length=1.0, stroke=1.5)
     with pytest.raises(KinematicsError, match="singular configuration"):
         solve_kinematics(mechanism_from_dict(data), options=KinematicsOptions(linear_solver="sparse"))
+
+
+def test_jacobian_and_gamma_of_a_slider_on_a_moving_guide():
+    mech = mechanism_from_dict(rotating_guide_dict())
+    system = compile_system(mech, mech.case(None))
+    rng = np.random.default_rng(3)
+    q = mech.assembly_pose() + 0.1 * rng.standard_normal(system.n_coords)
+    qd = rng.standard_normal(system.n_coords)
+    drive = np.asarray([0.7, 0.4])
+    h = 1e-6
+    fd = np.column_stack([(system.residual(q + h * e, drive) - system.residual(q - h * e, drive)) / (2 * h)
+                          for e in np.eye(system.n_coords)])
+    np.testing.assert_allclose(system.jacobian(q), fd, atol=1e-8)
+    np.testing.assert_allclose(system.jacobian_sparse(q).toarray(), fd, atol=1e-8)
+    # gamma = -(Phi_q qd)_q qd for constant drives: second directional derivative of Phi
+    h = 1e-4
+    second = (system.residual(q + h * qd, drive) - 2 * system.residual(q, drive) + system.residual(q - h * qd, drive)) / h**2
+    np.testing.assert_allclose(system.gamma(q, qd, np.zeros(2)), -second, atol=1e-5)

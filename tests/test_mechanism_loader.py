@@ -196,3 +196,20 @@ def test_pin_reference_must_not_sit_on_the_pin():
     data = fourbar_dict()
     data["points"]["B"] = [0.0, 0.0]
     assert any("reference point 'B' lies on the pin point 'A'" in p for p in _problems(data))
+
+
+def test_slider_guides_on_bodies_and_their_errors():
+    from flexdyn.validation.cases_mechanism import rotating_guide_dict
+
+    mech = mechanism_from_dict(rotating_guide_dict())
+    slider = mech.sliders[0]
+    assert slider.body == "slider" and slider.other == "arm" and slider.direction == (1.0, 0.0)
+    data = rotating_guide_dict()
+    data["joints"]["guide"]["bodies"] = ["ground", "slider"]
+    assert any("the first body slides: it cannot be the ground" in p for p in _problems(data))
+    data = rotating_guide_dict()
+    data["joints"]["guide"]["bodies"] = ["slider", "slider"]
+    assert any("joins body 'slider' to itself" in p for p in _problems(data))
+    data = rotating_guide_dict()
+    data["joints"]["guide"]["direction"] = [0, 0]
+    assert any("direction = (0.0, 0.0) must be a non-zero 2-vector" in p for p in _problems(data))

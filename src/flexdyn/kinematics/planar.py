@@ -5,7 +5,9 @@ see `flexdyn.model.mechanism`). The constraints ``Phi(q, t) = 0`` are, row by ro
 
 =================  ====  ==========================================================================
 pin                2     ``r_a + A_a s_a - r_b - A_b s_b``               (b may be the ground)
-slider             2     ``n . (r + A s - p0)`` and ``theta``           (n normal to the guide)
+slider             2     ``n_g . (r + A s - r_g - A_g s_g)`` and ``theta - theta_g``
+                         (n_g = A_g n0 normal to the guide, fixed in the guide body g,
+                         which may be the ground)
 cylinder           1     ``|r_rod + A s_rod - r_base - A s_base| - l(t)``  (l constant if locked)
 motor (pin angle)  1     ``theta_a - theta_b - (phi(t) - phi0)``
 =================  ====  ==========================================================================
@@ -189,8 +191,9 @@ class ConstraintSystem:
     pin_b: IntArray
     pin_rows: IntArray
     slider_at: IntArray
+    slider_guide: IntArray
     slider_body: IntArray
-    slider_p0: FloatArray
+    slider_other: IntArray
     slider_normal: FloatArray
     slider_rows: IntArray
     cyl_base: IntArray
@@ -213,39 +216,51 @@ class ConstraintSystem:
     use_att: IntArray = field(repr=False, default_factory=lambda: np.zeros(0, np.int64))
     use_w: FloatArray = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
     use_cyl: IntArray = field(repr=False, default_factory=lambda: np.zeros(0, np.int64))
+    use_sl: IntArray = field(repr=False, default_factory=lambda: np.zeros(0, np.int64))
     const_flat: IntArray = field(repr=False, default_factory=lambda: np.zeros(0, np.int64))
     const_val: FloatArray = field(repr=False, default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
-        rows, atts, ws, cyl = [], [], [], []
+        rows, atts, ws, cyl, sls = [], [], [], [], []
 
-        def use(r: IntArray, a: IntArray, w: FloatArray, c: IntArray) -> None:
+        def use(r: IntArray, a: IntArray, w: FloatArray, c: IntArray, sl: IntArray) -> None:
             keep = self.att.on[a]
             rows.append(r[keep])
             atts.append(a[keep])
             ws.append(w[keep])
             cyl.append(c[keep])
+            sls.append(sl[keep])
 
         npin = len(self.pin_a)
         ex = np.tile([1.0, 0.0], (npin, 1))
         ey = np.tile([0.0, 1.0], (npin, 1))
         none = np.full(npin, -1)
-        use(self.pin_rows[0::2], self.pin_a, ex, none)
-        use(self.pin_rows[1::2], self.pin_a, ey, none)
-        use(self.pin_rows[0::2], self.pin_b, -ex, none)
-        use(self.pin_rows[1::2], self.pin_b, -ey, none)
-        use(self.slider_rows[0::2], self.slider_at, self.slider_normal, np.full(len(self.slider_at), -1))
+        use(self.pin_rows[0::2], self.pin_a, ex, none, none)
+        use(self.pin_rows[1::2], self.pin_a, ey, none, none)
+        use(self.pin_rows[0::2], self.pin_b, -ex, none, none)
+        use(self.pin_rows[1::2], self.pin_b, -ey, none, none)
+        nsl = len(self.slider_at)
+        isl = np.arange(nsl)
+        nosl = np.full(nsl, -1)
+        # slider rows: weights +-n_g, set per evaluation (the guide may rotate)
+        use(self.slider_rows[0::2], self.slider_at, np.tile([1.0, 1.0], (nsl, 1)), nosl, isl)
+        use(self.slider_rows[0::2], self.slider_guide, np.tile([-1.0, -1.0], (nsl, 1)), nosl, isl)
         ncyl = len(self.cyl_rows)
         idx = np.arange(ncyl)
-        use(self.cyl_rows, self.cyl_rod, np.tile([1.0, 1.0], (ncyl, 1)), idx)
-        use(self.cyl_rows, self.cyl_base, np.tile([-1.0, -1.0], (ncyl, 1)), idx)
+        nocyl = np.full(ncyl, -1)
+        use(self.cyl_rows, self.cyl_rod, np.tile([1.0, 1.0], (ncyl, 1)), idx, nocyl)
+        use(self.cyl_rows, self.cyl_base, np.tile([-1.0, -1.0], (ncyl, 1)), idx, nocyl)
         self.use_row = _join(*rows)
         self.use_att = _join(*atts)
         self.use_w = np.concatenate(ws).reshape(-1, 2) if ws else np.zeros((0, 2))
         self.use_cyl = _join(*cyl)
+        self.use_sl = _join(*sls)
         n = self.n_coords
         flat = [self.slider_rows[1::2] * n + 3 * self.slider_body + 2, self.motor_rows * n + 3 * self.motor_a + 2]
         vals = [np.ones(len(self.slider_body)), np.ones(len(self.motor_a))]
+        ong = self.slider_other >= 0
+        flat.append(self.slider_rows[1::2][ong] * n + 3 * self.slider_other[ong] + 2)
+        vals.append(-np.ones(int(ong.sum())))
         onb = self.motor_b >= 0
         flat.append(self.motor_rows[onb] * n + 3 * self.motor_b[onb] + 2)
         vals.append(-np.ones(int(onb.sum())))
@@ -269,6 +284,15 @@ class ConstraintSystem:
                 vals[k, i] = jet[k]
         return vals[0], vals[1], vals[2]
 
+    def _slider_geometry(self, q: FloatArray, pos: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Rotated guide normals n_g (k, 2), guide angles (k,) and d = P - P_g (k, 2)."""
+        th_g = np.concatenate((q, _ZERO3))[np.where(self.slider_other >= 0, 3 * self.slider_other + 2, -1)]
+        c, sn = np.cos(th_g), np.sin(th_g)
+        n0 = self.slider_normal
+        normal = np.stack([c * n0[:, 0] - sn * n0[:, 1], sn * n0[:, 0] + c * n0[:, 1]], axis=1)
+        d = pos[self.slider_at] - pos[self.slider_guide]
+        return normal, th_g, d
+
     def _n_cyl_driven(self) -> int:
         return int(np.count_nonzero(self.cyl_driven))
 
@@ -279,9 +303,10 @@ class ConstraintSystem:
         d = pos[self.pin_a] - pos[self.pin_b]
         phi[self.pin_rows[0::2]] = d[:, 0]
         phi[self.pin_rows[1::2]] = d[:, 1]
-        ps = pos[self.slider_at]
-        phi[self.slider_rows[0::2]] = np.sum(self.slider_normal * (ps - self.slider_p0), axis=1)
-        phi[self.slider_rows[1::2]] = q[3 * self.slider_body + 2]
+        if len(self.slider_at):
+            normal, th_g, d = self._slider_geometry(q, pos)
+            phi[self.slider_rows[0::2]] = np.sum(normal * d, axis=1)
+            phi[self.slider_rows[1::2]] = q[3 * self.slider_body + 2] - th_g
         length = np.linalg.norm(pos[self.cyl_rod] - pos[self.cyl_base], axis=1)
         target = self.cyl_locked_length.copy()
         n_cd = self._n_cyl_driven()
@@ -294,6 +319,14 @@ class ConstraintSystem:
 
     def jacobian(self, q: FloatArray) -> FloatArray:
         """``Phi_q``, shape (n_rows, n_coords)."""
+        rows, cols, vals = self._jacobian_triplets(q)
+        n = self.n_coords
+        flat = rows * n + cols
+        J = np.bincount(flat, weights=vals, minlength=self.n_rows * n).astype(float)
+        return np.asarray(J.reshape(self.n_rows, n))
+
+    def _jacobian_triplets(self, q: FloatArray) -> tuple[IntArray, IntArray, FloatArray]:
+        """(rows, columns, values) of ``Phi_q``; duplicates are to be summed."""
         pos, As = self.att.positions(q)
         w = self.use_w.copy()
         if len(self.cyl_rows):
@@ -301,31 +334,32 @@ class ConstraintSystem:
             u = d / np.linalg.norm(d, axis=1)[:, None]
             is_cyl = self.use_cyl >= 0
             w[is_cyl] = w[is_cyl] * u[self.use_cyl[is_cyl]]
+        extra_rows: IntArray = np.zeros(0, np.int64)
+        extra_cols: IntArray = np.zeros(0, np.int64)
+        extra_vals: FloatArray = np.zeros(0)
+        if len(self.slider_at):
+            normal, _, d = self._slider_geometry(q, pos)
+            is_sl = self.use_sl >= 0
+            w[is_sl] = w[is_sl] * normal[self.use_sl[is_sl]]
+            # d(n_g . d)/d theta_g also turns the normal: perp(n_g) . d
+            ong = self.slider_other >= 0
+            extra_rows = self.slider_rows[0::2][ong]
+            extra_cols = 3 * self.slider_other[ong] + 2
+            extra_vals = (-normal[ong, 1] * d[ong, 0] + normal[ong, 0] * d[ong, 1])
         a = self.use_att
         As_u = As[a]
         n = self.n_coords
-        base = self.use_row * n
-        flat = np.concatenate([base + self.att.col_x[a], base + self.att.col_y[a], base + self.att.col_t[a], self.const_flat])
-        vals = np.concatenate([w[:, 0], w[:, 1], -w[:, 0] * As_u[:, 1] + w[:, 1] * As_u[:, 0], self.const_val])
-        J = np.bincount(flat, weights=vals, minlength=self.n_rows * n).astype(float)
-        return np.asarray(J.reshape(self.n_rows, n))
+        r = self.use_row
+        rows = np.concatenate([r, r, r, self.const_flat // n, extra_rows])
+        cols = np.concatenate([self.att.col_x[a], self.att.col_y[a], self.att.col_t[a], self.const_flat % n, extra_cols])
+        vals = np.concatenate([w[:, 0], w[:, 1], -w[:, 0] * As_u[:, 1] + w[:, 1] * As_u[:, 0], self.const_val, extra_vals])
+        return rows, cols, vals
 
     def jacobian_sparse(self, q: FloatArray, *, scaled: bool = False) -> sp.csc_matrix:
         """``Phi_q`` as a sparse CSC matrix (duplicates summed); with ``scaled``, ``Dr J Dc``
         (rotation rows times L, rotation columns over L)."""
-        pos, As = self.att.positions(q)
-        w = self.use_w.copy()
-        if len(self.cyl_rows):
-            d = pos[self.cyl_rod] - pos[self.cyl_base]
-            u = d / np.linalg.norm(d, axis=1)[:, None]
-            is_cyl = self.use_cyl >= 0
-            w[is_cyl] = w[is_cyl] * u[self.use_cyl[is_cyl]]
-        a = self.use_att
-        As_u = As[a]
+        rows, cols, vals = self._jacobian_triplets(q)
         n = self.n_coords
-        rows = np.concatenate([self.use_row, self.use_row, self.use_row, self.const_flat // n])
-        cols = np.concatenate([self.att.col_x[a], self.att.col_y[a], self.att.col_t[a], self.const_flat % n])
-        vals = np.concatenate([w[:, 0], w[:, 1], -w[:, 0] * As_u[:, 1] + w[:, 1] * As_u[:, 0], self.const_val])
         if scaled:
             vals = vals * self.col_scale[cols] / self.row_scale[rows]
         return sp.csc_matrix((vals, (rows, cols)), shape=(self.n_rows, n))
@@ -344,7 +378,17 @@ class ConstraintSystem:
         dquad = quad[self.pin_a] - quad[self.pin_b]
         g[self.pin_rows[0::2]] = -dquad[:, 0]
         g[self.pin_rows[1::2]] = -dquad[:, 1]
-        g[self.slider_rows[0::2]] = -np.sum(self.slider_normal * quad[self.slider_at], axis=1)
+        if len(self.slider_at):
+            # (n_g . d)'' = n_g'' . d + 2 n_g' . d' + n_g . d'' with n_g' = perp(n_g) w_g
+            normal, _, d = self._slider_geometry(q, pos)
+            w_g = np.concatenate((qd, _ZERO3))[np.where(self.slider_other >= 0, 3 * self.slider_other + 2, -1)]
+            vel = self.att.velocities(qd, As)
+            dv = vel[self.slider_at] - vel[self.slider_guide]
+            dquad = quad[self.slider_at] - quad[self.slider_guide]
+            perp_n_dv = -normal[:, 1] * dv[:, 0] + normal[:, 0] * dv[:, 1]
+            g[self.slider_rows[0::2]] = (
+                w_g**2 * np.sum(normal * d, axis=1) - 2 * w_g * perp_n_dv - np.sum(normal * dquad, axis=1)
+            )
         if len(self.cyl_rows):
             d = pos[self.cyl_rod] - pos[self.cyl_base]
             length = np.linalg.norm(d, axis=1)
@@ -408,14 +452,24 @@ def compile_system(mech: Mechanism, case: LoadCase) -> ConstraintSystem:
         pa.append(attach(pin.body, pin.point))
         pb.append(attach(pin.other, pin.point))
         pin_rows.append(add(pin.name, "pin", 2, (pin.body, pin.other or "ground")))
-    sl, sl_body, sl_p0, sl_n, sl_rows = [], [], [], [], []
+    sl, sl_guide, sl_body, sl_other, sl_n, sl_rows = [], [], [], [], [], []
     for slider in mech.sliders:
         sl.append(attach(slider.body, slider.point))
+        # the guide line passes through the point's assembly-pose position, fixed in the guide
+        xy = mech.points[slider.point]
+        if slider.other is None:
+            att_body.append(-1)
+            att_s.append((float(xy[0]), float(xy[1])))
+        else:
+            com = mech.bodies[index[slider.other]].com
+            att_body.append(index[slider.other])
+            att_s.append((float(xy[0] - com[0]), float(xy[1] - com[1])))
+        sl_guide.append(len(att_body) - 1)
         sl_body.append(index[slider.body])
-        sl_p0.append(mech.points[slider.point])
+        sl_other.append(index[slider.other] if slider.other is not None else -1)
         dx, dy = slider.direction
         sl_n.append((-dy, dx))
-        sl_rows.append(add(slider.name, "slider", 2, (slider.body, "ground")))
+        sl_rows.append(add(slider.name, "slider", 2, (slider.body, slider.other or "ground")))
     cylinders = {c.name: c for c in mech.cylinders}
     driven_cyl = [n for n in case.drivers if n in cylinders]
     order = [*case.locked, *driven_cyl]
@@ -465,8 +519,9 @@ def compile_system(mech: Mechanism, case: LoadCase) -> ConstraintSystem:
         pin_b=ints(pb),
         pin_rows=_join(*pin_rows),
         slider_at=ints(sl),
+        slider_guide=ints(sl_guide),
         slider_body=ints(sl_body),
-        slider_p0=np.asarray(sl_p0, dtype=float).reshape(-1, 2),
+        slider_other=ints(sl_other),
         slider_normal=np.asarray(sl_n, dtype=float).reshape(-1, 2),
         slider_rows=_join(*sl_rows),
         cyl_base=ints(cb),
@@ -595,7 +650,7 @@ def independent_loops(mech: Mechanism) -> list[list[str]]:
     for pin in mech.pins:
         edges.append((pin.name, pin.body, pin.other or "ground"))
     for s in mech.sliders:
-        edges.append((s.name, s.body, "ground"))
+        edges.append((s.name, s.body, s.other or "ground"))
     for c in mech.cylinders:
         edges.append((c.name, c.base_body or "ground", c.rod_body or "ground"))
     parent: dict[str, tuple[str, str] | None] = {"ground": None}

@@ -248,13 +248,19 @@ class PinJoint:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SliderJoint:
-    """A prismatic joint to the ground: ``body`` translates along ``direction`` (global, unit
-    vector after normalisation) through its point ``point`` and does not rotate."""
+    """A prismatic joint: ``body`` translates along a guide and does not rotate relative to it.
+
+    The guide is the line through ``point`` (its assembly-pose position) along ``direction``
+    (global in the assembly pose; a unit vector after normalisation), fixed to ``other`` (a
+    body that turns the guide with it) or to the ground (``other = None``). ``point`` is a point
+    of ``body``; ``other`` need not list it.
+    """
 
     name: str
     point: str
     body: str
     direction: Vec2
+    other: str | None = None
 
     def __post_init__(self) -> None:
         if not _finite_vec(self.direction) or math.hypot(*self.direction) == 0:
@@ -589,6 +595,11 @@ def validate_topology(mech: Mechanism) -> list[str]:
     for slider in mech.sliders:
         unique(slider.name, "slider")
         on(slider.body, slider.point, f"slider '{slider.name}'")
+        if slider.other is not None:
+            if slider.other not in body_names:
+                problems.append(f"slider '{slider.name}': guide body '{slider.other}' is not defined")
+            if slider.other == slider.body:
+                problems.append(f"slider '{slider.name}': guides body '{slider.body}' on itself")
     for cyl in mech.cylinders:
         unique(cyl.name, "cylinder")
         on(cyl.base_body, cyl.base, f"cylinder '{cyl.name}' base")

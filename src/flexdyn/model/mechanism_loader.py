@@ -507,10 +507,12 @@ class _Loader:
                 isinstance(raw_bodies, list) and 1 <= len(raw_bodies) <= 2 and all(isinstance(b, str) for b in raw_bodies)
             ):
                 bodies = [raw_bodies] if isinstance(raw_bodies, str) else list(raw_bodies)
-                for b in bodies:
+                for i, b in enumerate(bodies):
                     if b != GROUND and b not in self.body_points:
                         self.c.add(r.unknown_name_message("bodies", b, sorted(self.body_points)))
-                    elif b != GROUND and point is not None and point not in self.body_points[b]:
+                    elif b != GROUND and point is not None and point not in self.body_points[b] and (
+                        kind != "slider" or i == 0
+                    ):
                         r.problem("bodies", f"body '{b}' does not carry point '{point}'")
                 if len(bodies) == 2 and bodies[0] == bodies[1]:
                     r.problem("bodies", f"joins body '{bodies[0]}' to itself")
@@ -529,12 +531,14 @@ class _Loader:
                     pins.append(PinJoint(name=name, point=point, body=moving[0], other=other, reference=reference))
             elif kind == "slider":
                 direction = r.vector("direction", "dimensionless", (2,))
-                if len(moving) != 1 or len(bodies) > 1 and GROUND not in bodies:
-                    r.problem("bodies", "a slider joins one body to the ground")
+                if bodies and bodies[0] == GROUND:
+                    r.problem("bodies", "the first body slides: it cannot be the ground (the guide comes second)")
                 r.unknown_keys()
                 if len(self.c.problems) == before and point is not None and direction is not None and moving:
+                    other = moving[1] if len(moving) == 2 else None
                     try:
-                        sliders.append(SliderJoint(name=name, point=point, body=moving[0], direction=(direction[0], direction[1])))
+                        sliders.append(SliderJoint(name=name, point=point, body=moving[0], other=other,
+                                                   direction=(direction[0], direction[1])))
                     except ModelError as exc:
                         self.c.extend(exc)
             else:

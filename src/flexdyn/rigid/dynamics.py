@@ -19,8 +19,9 @@ Signs
 * Cylinder force: ``lambda`` of its length row, tension positive, N.
 * Motor torque ``joint_torque:<pin>``: the torque the drive applies to the pin's body, N m
   (``-lambda``).
-* Slider: ``joint_force:<slider>`` is the guide's normal reaction on the body, N;
-  ``joint_torque:<slider>`` the reaction moment that keeps it from rotating, N m.
+* Slider: ``joint_force:<slider>`` is the guide's normal reaction on the sliding body
+  (global), N; ``joint_torque:<slider>`` the reaction moment that keeps it from rotating
+  relative to the guide, N m. The guide body feels the opposite.
 
 Energy
 ------

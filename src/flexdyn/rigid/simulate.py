@@ -242,8 +242,14 @@ def to_result(motion: RigidMotion) -> SimulationResult:
         units[f"joint_force:{pin.name}"] = "N"
     for s in mech.sliders:
         lam = motion.multiplier(s.name, ("slider",))
-        n = np.asarray((-s.direction[1], s.direction[0]))
-        signals[f"joint_force:{s.name}"] = -lam[:, :1] * n[None, :]
+        n0 = np.asarray((-s.direction[1], s.direction[0]))
+        if s.other is None:
+            n = np.broadcast_to(n0, (len(motion.time), 2))
+        else:
+            th = motion.q[:, 3 * mech.body_index(s.other) + 2]
+            cos_t, sin_t = np.cos(th), np.sin(th)
+            n = np.stack([cos_t * n0[0] - sin_t * n0[1], sin_t * n0[0] + cos_t * n0[1]], axis=1)
+        signals[f"joint_force:{s.name}"] = -lam[:, :1] * n
         signals[f"joint_torque:{s.name}"] = -lam[:, 1]
         units.update({f"joint_force:{s.name}": "N", f"joint_torque:{s.name}": "N m"})
     system = motion.system

@@ -271,6 +271,28 @@ def slider_crank_kinematics() -> list[Check]:
     return out
 
 
+def rotating_guide_dict(omega: float = 1.5, r0: float = 0.6, rate: float = 0.3) -> dict[str, Any]:
+    """An arm turning about O at ``omega`` (rad/s) carrying a slider (a guide on a moving body),
+    pushed outwards from ``r0`` (m) at ``rate`` (m/s) by a cylinder from the ground point O."""
+    return {
+        "mechanism": {"name": "rotating-guide"},
+        "points": {"O": [0.0, 0.0], "E": [2.0, 0.0], "P": [r0, 0.0]},
+        "bodies": {
+            "arm": {"points": ["O", "E"], "mass": 4.0, "inertia": 1.5, "com": [1.0, 0.0]},
+            "slider": {"points": ["P"], "mass": 2.5, "inertia": 0.05, "com": "P"},
+        },
+        "joints": {
+            "O": {"point": "O", "bodies": ["arm"], "reference": "E"},
+            "guide": {"type": "slider", "point": "P", "bodies": ["slider", "arm"], "direction": [1.0, 0.0]},
+        },
+        "cylinders": {"push": {"from": "O", "from_body": "ground", "to": "P", "bore": 0.05, "rod": 0.03,
+                               "min_length": 0.2, "stroke": 1.5, "dead_volume_cap": 1e-5, "dead_volume_rod": 1e-5}},
+        "cases": {"run": {"t_end": 2.0, "dt": 0.01, "end_effector": "P", "gravity": [0.0, 0.0],
+                          "drive": {"O": {"kind": "linear", "start": 0.0, "rate": omega},
+                                    "push": {"kind": "linear", "start": r0, "rate": rate}}}},
+    }
+
+
 # -- hydraulic boom -----------------------------------------------------------------------------
 def boom_dict(drive: dict[str, Any] | None = None, t_end: float = 4.0, dt: float = 0.01) -> dict[str, Any]:
     """A steel box arm pinned at O, cylinder F-C, 500 kg payload at the tip T."""
