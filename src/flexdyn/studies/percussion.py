@@ -262,6 +262,13 @@ def _note_frame(pan: PanSetup, name: str) -> tuple[FloatArray, FloatArray, Float
     return centre, radial, np.cross(normal, radial), normal
 
 
+def _strike_angle(origins: FloatArray, normal: FloatArray) -> float:
+    """Angle (deg) between the last link (origin n-1 -> tip) and the inward note normal."""
+    stick = origins[-1] - origins[-2]
+    cos = float(-(stick @ normal) / np.linalg.norm(stick))
+    return math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+
+
 def _bowl_profile(pan: PanSetup) -> tuple[FloatArray, FloatArray]:
     """Section of the bowl through the pan axis, as (signed distance, base-frame z), m."""
     s = np.linspace(-pan.layout.rim_radius, pan.layout.rim_radius, 201)
@@ -354,6 +361,10 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
             "tip_end_to_note_mm": {pan.end_note: float(np.linalg.norm(rigid.tip[k_move] - d_centre) * 1e3)},
             "min_clearance_above_bowl_mm": float(np.nanmin(clearance) * 1e3),
             "max_clearance_above_bowl_mm": float(np.nanmax(clearance) * 1e3),
+            "stick_angle_to_note_normal_deg": {
+                pan.start_note: _strike_angle(rigid.origins[0], pan.note(pan.start_note)[1]),
+                pan.end_note: _strike_angle(rigid.origins[k_move], pan.note(pan.end_note)[1]),
+            },
             "max_tip_speed_m_s": float(np.linalg.norm(np.gradient(rigid.tip, time, axis=0), axis=1).max()),
             "max_abs_torque_difference_RNEA_vs_Lagrange_Nm": rigid.lagrange_torque_difference,
             "link_masses_kg": arm.link_masses().tolist(),
@@ -467,7 +478,9 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
         f"{r['max_tip_speed_m_s']:.2f} m/s); it starts {r['tip_start_to_note_mm'][pan.start_note]:.3f} mm from the centre of "
         f"{pan.start_note} and ends {r['tip_end_to_note_mm'][pan.end_note]:.3f} mm from that of {pan.end_note}.",
         f"- Height of the tip above the bowl during the move: {r['min_clearance_above_bowl_mm']:.2f} to "
-        f"{r['max_clearance_above_bowl_mm']:.1f} mm.",
+        f"{r['max_clearance_above_bowl_mm']:.1f} mm. The stick meets {pan.start_note} at "
+        f"{r['stick_angle_to_note_normal_deg'][pan.start_note]:.1f} deg and {pan.end_note} at "
+        f"{r['stick_angle_to_note_normal_deg'][pan.end_note]:.1f} deg from the note normal.",
         f"- Peak joint torques (RNEA, gravity included): {_fmt(s['max_joint_torque_Nm'])} N m for "
         f"{', '.join(law.name for law in arm.joint_laws)}; the independent Lagrangian computation agrees to "
         f"{r['max_abs_torque_difference_RNEA_vs_Lagrange_Nm']:.2e} N m.",
