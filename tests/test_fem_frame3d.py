@@ -172,3 +172,29 @@ def test_geometric_stiffness_gives_euler_buckling_in_both_planes() -> None:
     for I_ in (IY, IZ):
         p_cr = np.pi**2 * E * I_ / (4 * L**2)
         assert np.min(np.abs(lam - p_cr)) / p_cr < 1e-5
+
+
+def test_global_element_matrices_have_the_local_spectrum_for_any_orientation() -> None:
+    # T is orthogonal, so K_global = T^T k T has the eigenvalues of k for every geometry and roll
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    unit = st.floats(-1.0, 1.0, allow_nan=False)
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.tuples(unit, unit, unit), st.tuples(unit, unit, unit), st.floats(0.05, 3.0))
+    def check(direction: tuple[float, float, float], ref: tuple[float, float, float], length: float) -> None:
+        d = np.asarray(direction)
+        r = np.asarray(ref)
+        if np.linalg.norm(d) < 1e-3 or np.linalg.norm(np.cross(d, r)) < 1e-3 * np.linalg.norm(d) * max(np.linalg.norm(r), 1e-3):
+            return
+        p2 = length * d / np.linalg.norm(d)
+        K, M = frame3d.element_matrices([[0, 0, 0]], [p2], E, G, A, IY, IZ, J, RHO, ref=r, Asy=0.6 * A, Asz=0.5 * A)
+        phi_y, phi_z = frame3d.shear_parameters(E, G, IY, IZ, length, 0.6 * A, 0.5 * A)
+        k = frame3d.local_stiffness(E, G, A, IY, IZ, J, length, Asy=0.6 * A, Asz=0.5 * A)
+        m = frame3d.local_mass(RHO, A, IY, IZ, length, phi_y=phi_y, phi_z=phi_z)
+        for glob, loc in ((K, k), (M, m)):
+            np.testing.assert_allclose(np.linalg.eigvalsh(glob[0]), np.linalg.eigvalsh(loc[0]),
+                                       atol=1e-10 * np.abs(loc).max())
+
+    check()
