@@ -41,10 +41,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.nonlinear.spatial.rotations import (
-    apply_jacobians,
-    apply_left_jacobian,
+    _rodrigues,
     cross_rows,
     exp_so3,
+    half_angle_coefficients,
     log_so3,
 )
 
@@ -75,6 +75,7 @@ class ElementKinematics:
     y: FloatArray  # (n, 3) R_m^T (x2 - x1), m
     Gamma: FloatArray  # (n, 3)
     kappa: FloatArray  # (n, 3), 1/m
+    coef: tuple[FloatArray, ...]  # `half_angle_coefficients(psi)`
 
 
 def element_kinematics(
@@ -83,11 +84,13 @@ def element_kinematics(
     """Strains and their intermediates for every element (see the module docstring)."""
     Q = np.einsum("nji,njk->nik", R1, R2)
     psi = log_so3(Q)
-    E = exp_so3(0.5 * psi)
+    coef = half_angle_coefficients(psi)
+    a, b, c, _, _ = coef
+    E = _rodrigues(0.5 * psi, a, b, c)
     Rm = R1 @ E
     y = np.einsum("nji,nj->ni", Rm, x2 - x1)
     inv = 1.0 / L0[:, None]
-    return ElementKinematics(psi=psi, E=E, Rm=Rm, y=y, Gamma=y * inv - _E1, kappa=psi * inv)
+    return ElementKinematics(psi=psi, E=E, Rm=Rm, y=y, Gamma=y * inv - _E1, kappa=psi * inv, coef=coef)
 
 
 def element_strains(
@@ -110,11 +113,16 @@ def forces_from_resultants(k: ElementKinematics, n_res: FloatArray, m_res: Float
     f[:, 0:3] = -fx2
     f[:, 6:9] = fx2
     g_m = cross_rows(n_res, k.y)
-    g_psi = 0.5 * apply_left_jacobian(0.5 * k.psi, g_m) + m_res
+    _, b, _, kk, d = k.coef
+    half = 0.5 * k.psi
+    hg = cross_rows(half, g_m)
+    # g_psi = Jl(psi/2) g_m / 2 + m
+    g_psi = 0.5 * (g_m + b[:, None] * hg + kk[:, None] * cross_rows(half, hg)) + m_res
     # Jl^-1(psi)^T g = Jr^-1(psi) g and Jr^-1(psi)^T g = Jl^-1(psi) g
-    jr_inv_g, jl_inv_g = apply_jacobians(k.psi, g_psi)
-    f[:, 3:6] = np.einsum("nij,nj->ni", k.E, g_m) - jr_inv_g
-    f[:, 9:12] = jl_inv_g
+    pg = cross_rows(k.psi, g_psi)
+    ppg = d[:, None] * cross_rows(k.psi, pg)
+    f[:, 3:6] = np.einsum("nij,nj->ni", k.E, g_m) - (g_psi + 0.5 * pg + ppg)
+    f[:, 9:12] = g_psi - 0.5 * pg + ppg
     return f
 
 

@@ -46,8 +46,6 @@ FloatArray = NDArray[np.float64]
 
 # refresh the iteration matrix when an iteration reduces the increment by less than this factor
 CONTRACTION_LIMIT = 0.05
-# Newton also requires |d lam| <= LAMBDA_REL_TOL max|lam| (joint torques are read from lam)
-LAMBDA_REL_TOL = 1e-6
 
 __all__ = ["Trajectory3D", "integrate_system", "consistent_accelerations"]
 
@@ -82,6 +80,7 @@ class _Cache:
     """A factorised iteration matrix, its step size and age (steps)."""
 
     reuse_steps: int
+    lambda_tol: float = 1e-4
     lu: Any = None
     h: float = 0.0
     age: int = 0
@@ -124,6 +123,7 @@ def integrate_system(
     t0: float = 0.0,
     initial_state: tuple[Any, FloatArray] | None = None,
     newton_tol: float = 1e-8,
+    lambda_tol: float = 1e-4,
     max_iterations: int = 20,
     max_halvings: int = 8,
     output_every: int = 1,
@@ -140,6 +140,10 @@ def integrate_system(
     newton_tol
         Newton stops when every configuration increment ``beta' |d vdot|`` is below
         ``newton_tol`` times the DOF's scale (the longest beam for translations, 1 rad).
+    lambda_tol
+        ... and every multiplier increment below ``lambda_tol`` times the largest multiplier (the
+        index-3 multipliers, read as joint torques, converge more slowly than the configuration;
+        1e-4 changes the percussion arm's torques by ~1e-5 relative against 1e-6).
     output_every
         Record every n-th nominal step (and the first and last).
     reuse_steps
@@ -158,7 +162,7 @@ def integrate_system(
     if not (isinstance(output_every, int) and output_every >= 1):
         raise ValueError(f"output_every = {output_every!r} must be an integer >= 1")
     ga = GeneralizedAlpha(rho_inf=rho_inf)
-    cache = _Cache(reuse_steps=max(1, int(reuse_steps)))
+    cache = _Cache(reuse_steps=max(1, int(reuse_steps)), lambda_tol=lambda_tol)
     wall0 = _time.perf_counter()
     stats = SolverStats()
     q0, v0 = initial_state if initial_state is not None else system.initial_state()
@@ -268,9 +272,10 @@ def _step(
         err = float(np.max(np.abs(sol[:n]) * bp / scale)) if n else 0.0
         if m:
             # the multipliers converge more slowly than the configuration in the index-3 form:
-            # their increment must also be small, relative to the largest multiplier
+            # their increment must also be small, relative to the largest multiplier (scaled so
+            # that err <= tol means |d lam| <= lambda_tol max|lam|)
             lam_err = float(np.max(np.abs(sol[n:])) / max(float(np.max(np.abs(lam))), 1e-300))
-            err = max(err, lam_err * tol / LAMBDA_REL_TOL)
+            err = max(err, lam_err * tol / cache.lambda_tol)
         if not math.isfinite(err):
             raise _NewtonFailure("non-finite increment", last_res, int(np.argmax(np.abs(rhs))))
         if err <= tol:

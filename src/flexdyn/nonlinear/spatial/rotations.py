@@ -32,6 +32,7 @@ __all__ = [
     "quat_multiply",
     "rotation_about",
     "cross_rows",
+    "half_angle_coefficients",
     "apply_jacobians",
     "apply_left_jacobian",
 ]
@@ -70,21 +71,10 @@ def _coefficients(phi: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, 
     return t, a, b, c
 
 
-def exp_so3(phi: ArrayLike) -> FloatArray:
-    """Rotation matrices ``exp(hat(phi))`` (Rodrigues); phi in rad, (..., 3) -> (..., 3, 3).
-
-    Written as ``cos(t) I + (sin t / t) hat(phi) + ((1 - cos t)/t^2) phi phi^T``.
-    """
-    p = np.asarray(phi, dtype=float)
-    t2 = np.einsum("...i,...i->...", p, p)
-    small = t2 < _SMALL * _SMALL
-    t = np.sqrt(np.where(small, 1.0, t2))
-    sn, cs = np.sin(t), np.cos(t)
-    a = np.where(small, 1.0 - t2 / 6.0, sn / t)
-    b = np.where(small, 0.5 - t2 / 24.0, (1.0 - cs) / (t * t))
+def _rodrigues(p: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    """``c I + a hat(p) + b p p^T`` for (..., 3) vectors and (...) coefficients."""
     R = b[..., None, None] * (p[..., :, None] * p[..., None, :])
     ap = a[..., None] * p
-    c = 1.0 - b * t2
     R[..., 0, 0] += c
     R[..., 1, 1] += c
     R[..., 2, 2] += c
@@ -95,6 +85,21 @@ def exp_so3(phi: ArrayLike) -> FloatArray:
     R[..., 1, 2] -= ap[..., 0]
     R[..., 2, 1] += ap[..., 0]
     return R
+
+
+def exp_so3(phi: ArrayLike) -> FloatArray:
+    """Rotation matrices ``exp(hat(phi))`` (Rodrigues); phi in rad, (..., 3) -> (..., 3, 3).
+
+    Written as ``cos(t) I + (sin t / t) hat(phi) + ((1 - cos t)/t^2) phi phi^T``. No small-angle
+    branch is needed: the coefficients' round-off (absolute eps / t^2 at small t) multiplies
+    terms of size t^2, so the matrix is exact to a few eps at every angle (t is floored at
+    1e-30 rad, where the terms it multiplies vanish); t = 0 gives I.
+    """
+    p = np.asarray(phi, dtype=float)
+    t2 = np.einsum("...i,...i->...", p, p)
+    t = np.maximum(np.sqrt(t2), 1e-30)
+    sn, cs = np.sin(t), np.cos(t)
+    return _rodrigues(p, sn / t, (1.0 - cs) / (t * t), cs)
 
 
 def log_so3(R: ArrayLike) -> FloatArray:
@@ -108,9 +113,8 @@ def log_so3(R: ArrayLike) -> FloatArray:
     s = np.sqrt(np.einsum("...i,...i->...", v, v))
     c = 0.5 * (m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2] - 1.0)
     theta = np.arctan2(s, c)
-    small = s < 1e-12
-    factor = np.where(small, 1.0 + (1.0 - c) / 3.0, theta / np.where(small, 1.0, s))
-    out = v * factor[..., None]
+    # theta / s -> 1 as s -> 0 (and v = 0 at s = 0)
+    out = v * (theta / np.maximum(s, 1e-300) + (s == 0.0))[..., None]
     near_pi = c < -0.99
     if np.any(near_pi):
         q = quat_from_matrix(m[near_pi])
@@ -153,13 +157,13 @@ def left_jacobian_inv(phi: ArrayLike) -> FloatArray:
     return np.eye(3) - 0.5 * P + d[..., None, None] * (P @ P)
 
 
+_I1 = np.array([1, 2, 0])
+_I2 = np.array([2, 0, 1])
+
+
 def cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
     """Cross products of (..., 3) arrays (cheaper than `numpy.cross` for small batches)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+    return np.asarray(a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1])
 
 
 def apply_jacobians(phi: FloatArray, g: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -175,6 +179,25 @@ def apply_left_jacobian(phi: FloatArray, g: FloatArray) -> FloatArray:
     _, _, b, c = _coefficients(phi)
     pg = cross_rows(phi, g)
     return g + b[..., None] * pg + c[..., None] * cross_rows(phi, pg)
+
+
+def half_angle_coefficients(psi: FloatArray) -> tuple[FloatArray, ...]:
+    """Coefficients shared by ``exp(psi/2)``, ``Jl(psi/2)`` and ``Jr_inv(psi)`` (one trig evaluation).
+
+    Returns ``(a, b, c, k, d)`` with ``h = |psi|/2``: ``exp(psi/2) = c I + a hat(psi/2) +
+    b (psi/2)(psi/2)^T`` (``a = sin h/h``, ``b = (1 - cos h)/h^2``, ``c = cos h``),
+    ``Jl(psi/2) g = g + b (psi/2) x g + k (psi/2) x ((psi/2) x g)`` (``k = (h - sin h)/h^3``)
+    and ``Jr_inv(psi) g = g + psi x g / 2 + d psi x (psi x g)`` with
+    ``d = 1/t^2 - cot(t/2)/(2 t)``, ``t = |psi|``. Branch-free: see `exp_so3` for the round-off.
+    """
+    t = np.maximum(np.sqrt(np.einsum("...i,...i->...", psi, psi)), 1e-30)
+    h = 0.5 * t
+    sh, ch = np.sin(h), np.cos(h)
+    a = sh / h
+    b = (1.0 - ch) / (h * h)
+    k = (h - sh) / (h * h * h)
+    d = 1.0 / (t * t) - ch / (sh * 2.0 * t)
+    return a, b, ch, k, d
 
 
 def quat_from_matrix(R: ArrayLike) -> FloatArray:

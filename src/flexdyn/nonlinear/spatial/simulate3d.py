@@ -116,6 +116,7 @@ def simulate_trajectory(
     dt: float,
     rho_inf: float = 0.9,
     newton_tol: float = 1e-8,
+    lambda_tol: float = 1e-4,
     max_iterations: int = 20,
     max_halvings: int = 8,
     output_every: int = 1,
@@ -131,8 +132,9 @@ def simulate_trajectory(
         q_eq, _ = static_equilibrium(sys_, t=0.0)
         initial_state = (q_eq, np.zeros(sys_.n_tan))
     traj = integrate_system(
-        sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
-        max_halvings=max_halvings, output_every=output_every, initial_state=initial_state,
+        sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, lambda_tol=lambda_tol,
+        max_iterations=max_iterations, max_halvings=max_halvings, output_every=output_every,
+        initial_state=initial_state,
     )
     return sys_, traj
 
@@ -144,6 +146,7 @@ def simulate(
     dt: float,
     rho_inf: float = 0.9,
     newton_tol: float = 1e-8,
+    lambda_tol: float = 1e-4,
     max_iterations: int = 20,
     max_halvings: int = 8,
     output_every: int = 1,
@@ -158,8 +161,8 @@ def simulate(
     rho_inf
         Spectral radius at infinite frequency (1: no numerical damping). 0.9 damps the stiff
         axial and shear modes and leaves the low bending modes essentially undamped.
-    newton_tol
-        Relative tolerance on the configuration increments (see `integrate_system`).
+    newton_tol, lambda_tol
+        Relative tolerances on the configuration and multiplier increments (`integrate_system`).
     initial_state
         ``(q0, v0)``; default: reference pose, at rest.
     start
@@ -177,8 +180,9 @@ def simulate(
         When Newton fails even after step halving (names time, step, residual, node or joint).
     """
     sys_, traj = simulate_trajectory(
-        model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
-        max_halvings=max_halvings, output_every=output_every, initial_state=initial_state, start=start,
+        model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, lambda_tol=lambda_tol,
+        max_iterations=max_iterations, max_halvings=max_halvings, output_every=output_every,
+        initial_state=initial_state, start=start,
     )
     res = result_from_trajectory(model, sys_, traj, stations=stations)
     res.meta.update({"dt_s": dt, "rho_inf": rho_inf, "newton_tol": newton_tol,

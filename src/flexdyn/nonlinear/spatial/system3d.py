@@ -270,8 +270,9 @@ class System3D:
         configuration by ``T d`` in the right trivialisation)."""
         Jr = right_jacobian(dq.reshape(-1, 6)[:, 3:])  # (n_nodes, 3, 3)
         out = A.copy()
-        cols = A.reshape(A.shape[0], self.n_nodes, 6)
-        out.reshape(A.shape[0], self.n_nodes, 6)[:, :, 3:] = np.einsum("rni,nij->rnj", cols[:, :, 3:], Jr)
+        cols = out.reshape(A.shape[0], self.n_nodes, 6)
+        rot = np.ascontiguousarray(np.swapaxes(cols[:, :, 3:], 0, 1))  # (n_nodes, rows, 3)
+        cols[:, :, 3:] = np.swapaxes(rot @ Jr, 0, 1)
         return out
 
     def rigid_motion_velocity(self, q: Configuration, omega: FloatArray, centre: FloatArray) -> FloatArray:
