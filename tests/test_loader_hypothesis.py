@@ -25,7 +25,7 @@ from flexdyn.errors import KinematicsError, ModelError
 from flexdyn.model.mechanism import Mechanism
 from flexdyn.model.mechanism_loader import load_mechanism, mechanism_from_dict
 from flexdyn.rigid.simulate import simulate_rigid
-from flexdyn.validation.cases_mechanism import BOOM_L0, boom_dict, fourbar_dict, slider_crank_dict
+from flexdyn.validation.cases_mechanism import BOOM_L0, boom_dict, fourbar_dict, rotating_guide_dict, slider_crank_dict
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -34,6 +34,7 @@ BASES = [
     slider_crank_dict(t_end=0.1, dt=0.05, with_force=True),
     boom_dict({"lift": {"kind": "sine_ramp", "start": BOOM_L0, "delta": 0.2, "duration": 0.1}}, t_end=0.1, dt=0.05),
     boom_dict(None, t_end=0.1, dt=0.05),
+    rotating_guide_dict(t_end=0.1, dt=0.05),
 ]
 
 INT64 = st.integers(min_value=-(2**63), max_value=2**63 - 1)

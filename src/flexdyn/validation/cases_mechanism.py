@@ -271,7 +271,9 @@ def slider_crank_kinematics() -> list[Check]:
     return out
 
 
-def rotating_guide_dict(omega: float = 1.5, r0: float = 0.6, rate: float = 0.3) -> dict[str, Any]:
+def rotating_guide_dict(
+    omega: float = 1.5, r0: float = 0.6, rate: float = 0.3, t_end: float = 2.0, dt: float = 0.01
+) -> dict[str, Any]:
     """An arm turning about O at ``omega`` (rad/s) carrying a slider (a guide on a moving body),
     pushed outwards from ``r0`` (m) at ``rate`` (m/s) by a cylinder from the ground point O."""
     return {
@@ -287,7 +289,7 @@ def rotating_guide_dict(omega: float = 1.5, r0: float = 0.6, rate: float = 0.3) 
         },
         "cylinders": {"push": {"from": "O", "from_body": "ground", "to": "P", "bore": 0.05, "rod": 0.03,
                                "min_length": 0.2, "stroke": 1.5, "dead_volume_cap": 1e-5, "dead_volume_rod": 1e-5}},
-        "cases": {"run": {"t_end": 2.0, "dt": 0.01, "end_effector": "P", "gravity": [0.0, 0.0],
+        "cases": {"run": {"t_end": t_end, "dt": dt, "end_effector": "P", "gravity": [0.0, 0.0],
                           "drive": {"O": {"kind": "linear", "start": 0.0, "rate": omega},
                                     "push": {"kind": "linear", "start": r0, "rate": rate}}}},
     }
