@@ -726,9 +726,10 @@ def check_mobility(system: ConstraintSystem, q: FloatArray) -> int:
         vector[p_rows] = null
         names = _involved(system, vector)
         raise KinematicsError(
-            f"mechanism '{system.mechanism.name}' is over-constrained: {len(p_rows) - r_passive} joint equation(s) "
-            "are redundant, so rigid-body joint forces are not unique; remove or replace a pin "
-            f"(e.g. by a slider) among {', '.join(names)}",
+            f"mechanism '{system.mechanism.name}' is over-constrained in the assembly pose of the file: "
+            f"{len(p_rows) - r_passive} joint equation(s) are redundant, so rigid-body joint forces are not "
+            f"unique; remove or replace a pin (e.g. by a slider) among {', '.join(names)}, or, if that pose is a "
+            "dead-centre (singular) position, draw the file pose away from it",
             where=names,
         )
     dof = n - r_passive
