@@ -1,0 +1,263 @@
+"""Figures of the forging study, equivalent to seed 000's Fig. 5 to 9.
+
+The deviations are millimetres on a path of metres, so every trajectory figure pairs the path
+(with the deviation drawn magnified, the factor in the legend) with the deviation itself in mm.
+Plot functions take the study's cases and return the figure; they compute nothing but
+differences and norms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from flexdyn.io import atomic_write_bytes  # noqa: E402
+
+if TYPE_CHECKING:
+    from flexdyn.studies.forging import CaseRuns
+
+TONG = "A"
+MEMBER_STYLE = {
+    "all": dict(color="C3", label="all flexible"),
+    "cylinders": dict(color="C0", ls="--", label="cylinders only"),
+    "links": dict(color="C2", ls=":", label="links only (IG, JC)"),
+    "all_undeformed": dict(color="C1", ls="-.", label="all flexible, undeformed start"),
+}
+TAU_COLORS = {20.0: "C3", 50.0: "C1", 100.0: "C2", 200.0: "C0"}
+POSITION_COLORS = {"lowest": "C0", "middle": "C2", "highest": "C3"}
+
+
+def _mm(v: Any) -> Any:
+    return 1e3 * np.asarray(v)
+
+
+def _norm_mm(v: Any) -> Any:
+    return 1e3 * np.linalg.norm(v, axis=1)
+
+
+def _magnification(deviation: Any, span: float) -> float:
+    """A round factor (1, 2 or 5 times a power of ten) that draws the deviation at about a
+    quarter of the path's span."""
+    peak = float(np.max(np.linalg.norm(deviation, axis=1)))
+    if peak <= 0:
+        return 1.0
+    raw = 0.25 * span / peak
+    decade = 10 ** np.floor(np.log10(raw))
+    return float(max(m * decade for m in (1, 2, 5) if m * decade <= raw))
+
+
+def _lifts(cases: Sequence[CaseRuns]) -> list[CaseRuns]:
+    return [c for c in cases if c.kind == "lifting"]
+
+
+def _leans(cases: Sequence[CaseRuns]) -> list[CaseRuns]:
+    return [c for c in cases if c.kind == "leaning"]
+
+
+def fig5_trajectory_by_member(case: CaseRuns) -> Any:
+    """Tong trajectory rigid vs flexible, and the split of the deviation between members."""
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.2))
+    rigid = case.rigid[f"point:{TONG}"]
+    dev = case.ked["all"][f"deviation:{TONG}"]
+    k = _magnification(dev, float(np.ptp(rigid[:, 1])))
+    ax = axes[0]
+    ax.plot(rigid[:, 0], rigid[:, 1], "k-", lw=2, label="rigid")
+    ax.plot(rigid[:, 0] + k * dev[:, 0], rigid[:, 1] + k * dev[:, 1], color="C3", label=f"flexible, deviation x{k:g}")
+    ax.plot(*rigid[0], "ko", ms=5)
+    ax.annotate("start", rigid[0], textcoords="offset points", xytext=(6, -10))
+    ax.set_xlabel("tong centre x (m)")
+    ax.set_ylabel("tong centre y (m)")
+    ax.set_title(f"(a) tong trajectory, lifting tau = {case.tau_s:g} s")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best")
+    t = case.time / case.duration_s
+    for variant in ("all", "cylinders", "links"):
+        result = case.ked[variant]
+        axes[1].plot(t, _norm_mm(result[f"deviation:{TONG}"]), **MEMBER_STYLE[variant])
+        axes[2].plot(t, _norm_mm(result[f"dynamic_deviation:{TONG}"]), **MEMBER_STYLE[variant])
+    axes[1].set_title("(b) |flexible - rigid| (static sag + dynamic)")
+    axes[2].set_title("(c) dynamic part (static sag removed)")
+    for ax in axes[1:]:
+        ax.set_xlabel("t / tau")
+        ax.set_ylabel("tong deviation (mm)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best")
+    fig.suptitle("Fig. 5: rigid against flexible, and which members cause the deviation")
+    fig.tight_layout()
+    return fig
+
+
+def fig6_trajectories_by_tau(cases: Sequence[CaseRuns]) -> Any:
+    """Flexible tong trajectories for the four lifting times: the deviation loci in mm."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2))
+    for c in _lifts(cases):
+        color = TAU_COLORS.get(c.tau_s or 0.0)
+        dev = _mm(c.ked["all"][f"deviation:{TONG}"])
+        dyn = _mm(c.ked["all"][f"dynamic_deviation:{TONG}"])
+        axes[0].plot(dev[:, 0], dev[:, 1], color=color, label=f"tau = {c.tau_s:g} s")
+        axes[1].plot(dyn[:, 0], dyn[:, 1], color=color, lw=1, label=f"tau = {c.tau_s:g} s")
+        axes[0].plot(dev[0, 0], dev[0, 1], "o", color=color, ms=4)
+    axes[0].set_title("(a) tong deviation, flexible - rigid (start: dot)")
+    axes[1].set_title("(b) its dynamic part")
+    for ax in axes:
+        ax.set_xlabel("horizontal deviation (mm)")
+        ax.set_ylabel("vertical deviation (mm)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best")
+        ax.set_aspect("equal", adjustable="datalim")
+    fig.suptitle("Fig. 6: flexible tong trajectories (about the rigid path) for four lifting times")
+    fig.tight_layout()
+    return fig
+
+
+def _component_figure(cases: Sequence[CaseRuns], component: int, title: str) -> Any:
+    name = "horizontal" if component == 0 else "vertical"
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5))
+    for c in _lifts(cases):
+        color = TAU_COLORS.get(c.tau_s or 0.0)
+        t = c.time / c.duration_s
+        rigid = c.rigid[f"point:{TONG}"][:, component]
+        flexible = c.ked["all"][f"point:{TONG}"][:, component]
+        axes[0].plot(t, rigid, color=color, ls="--", lw=1)
+        axes[0].plot(t, flexible, color=color, label=f"tau = {c.tau_s:g} s")
+        axes[1].plot(t, _mm(c.ked["all"][f"deviation:{TONG}"][:, component]), color=color, label=f"tau = {c.tau_s:g} s")
+        axes[2].plot(t, _mm(c.ked["all"][f"dynamic_deviation:{TONG}"][:, component]), color=color, lw=1,
+                     label=f"tau = {c.tau_s:g} s")
+    axes[0].plot([], [], "k--", lw=1, label="rigid (dashed)")
+    axes[0].set_ylabel(f"tong centre {'x' if component == 0 else 'y'} (m)")
+    axes[0].set_title(f"(a) {name} tong position")
+    axes[1].set_ylabel(f"{name} deviation (mm)")
+    axes[1].set_title("(b) flexible - rigid")
+    axes[2].set_ylabel(f"{name} dynamic deviation (mm)")
+    axes[2].set_title("(c) dynamic part (static sag removed)")
+    for ax in axes:
+        ax.set_xlabel("t / tau")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def fig7_horizontal(cases: Sequence[CaseRuns]) -> Any:
+    """Horizontal tong displacement against time for the four lifting times."""
+    return _component_figure(cases, 0, "Fig. 7: horizontal tong displacement during lifting")
+
+
+def fig8_vertical(cases: Sequence[CaseRuns]) -> Any:
+    """Vertical tong displacement against time for the four lifting times."""
+    return _component_figure(cases, 1, "Fig. 8: vertical tong displacement during lifting")
+
+
+def fig9_leaning(cases: Sequence[CaseRuns]) -> Any:
+    """Leaning trajectories at the three positions, and their deviations."""
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5.2))
+    leans = _leans(cases)
+    span = max(float(np.ptp(c.rigid[f"point:{TONG}"][:, 1])) for c in leans)
+    k = min(_magnification(c.ked["all"][f"deviation:{TONG}"], span) for c in leans)
+    for c in leans:
+        color = POSITION_COLORS.get(c.position or "")
+        rigid = c.rigid[f"point:{TONG}"]
+        dev = c.ked["all"][f"deviation:{TONG}"]
+        axes[0].plot(rigid[:, 0], rigid[:, 1], color=color, ls="--", lw=1)
+        axes[0].plot(rigid[:, 0] + k * dev[:, 0], rigid[:, 1] + k * dev[:, 1], color=color, label=f"{c.position}")
+        t = c.time
+        axes[1].plot(t, _norm_mm(dev), color=color, label=c.position)
+        axes[2].plot(t, _norm_mm(c.ked["all"][f"dynamic_deviation:{TONG}"]), color=color, lw=1, label=c.position)
+    axes[0].plot([], [], "k--", lw=1, label="rigid (dashed)")
+    axes[0].set_xlabel("tong centre x (m)")
+    axes[0].set_ylabel("tong centre y (m)")
+    axes[0].set_title(f"(a) tong trajectory, flexible with deviation x{k:g}")
+    axes[0].legend(loc="best", fontsize=8)
+    axes[1].set_title("(b) |flexible - rigid|")
+    axes[2].set_title("(c) dynamic part (static sag removed)")
+    for ax in axes[1:]:
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("tong deviation (mm)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best")
+    fig.suptitle("Fig. 9: leaning at v0 = 35 mm/s at the lowest, middle and highest position")
+    fig.tight_layout()
+    return fig
+
+
+def fig_frequencies(cases: Sequence[CaseRuns]) -> Any:
+    """The first natural frequencies along the lift, against the lifting-cylinder stroke."""
+    lift = _lifts(cases)[0]
+    stroke = 1e3 * (lift.rigid["cylinder_length:c1"] - lift.rigid["cylinder_length:c1"][0])
+    fig, ax = plt.subplots(figsize=(8, 5.2))
+    for variant, style in (("all", "-"), ("cylinders", "--")):
+        result = lift.ked[variant]
+        names = sorted(result.names("frequency"), key=int)[:4]
+        for j, k in enumerate(names):
+            ax.plot(stroke, result[f"frequency:{k}"], color=f"C{j}", ls=style,
+                    label=f"mode {k}, {MEMBER_STYLE[variant]['label']}")
+    ax.set_xlabel("lifting-cylinder stroke from the lowest position (mm)")
+    ax.set_ylabel("natural frequency (Hz)")
+    ax.set_title("Natural frequencies along the lift")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8, ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def fig_initial_states(cases: Sequence[CaseRuns]) -> Any:
+    """Static-equilibrium against undeformed start: the dynamic deviation of the fastest lift."""
+    lift = _lifts(cases)[0]
+    t = lift.time / lift.duration_s
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    for variant in ("all_undeformed", "all"):
+        result = lift.ked[variant]
+        dyn = _norm_mm(result[f"dynamic_deviation:{TONG}"])
+        axes[0].plot(t, dyn, **MEMBER_STYLE[variant])
+    damped = lift.ked.get("all_undeformed_damped")
+    if damped is not None:
+        axes[0].plot(t, _norm_mm(damped[f"dynamic_deviation:{TONG}"]), color="C4", lw=1,
+                     label=f"undeformed start, modal damping {damped.meta.get('damping_ratio', '?')}")
+    axes[1].plot(t, _norm_mm(lift.ked["all"][f"dynamic_deviation:{TONG}"]), **MEMBER_STYLE["all"])
+    axes[0].set_title(f"(a) dynamic tong deviation, lifting tau = {lift.tau_s:g} s, two initial states")
+    axes[1].set_title("(b) static-equilibrium start alone (magnified scale)")
+    for ax in axes:
+        ax.set_ylabel("dynamic tong deviation (mm)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best")
+    axes[1].set_xlabel("t / tau")
+    fig.tight_layout()
+    return fig
+
+
+FIGURES = {
+    "fig5_trajectory_by_member.png": lambda cases: fig5_trajectory_by_member(_lifts(cases)[0]),
+    "fig6_trajectories_by_tau.png": fig6_trajectories_by_tau,
+    "fig7_horizontal_displacement.png": fig7_horizontal,
+    "fig8_vertical_displacement.png": fig8_vertical,
+    "fig9_leaning_trajectories.png": fig9_leaning,
+    "fig_natural_frequencies.png": fig_frequencies,
+    "fig_initial_states.png": fig_initial_states,
+}
+
+
+def save(fig: Any, path: Path) -> Path:
+    """Render ``fig`` to PNG atomically and close it."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def write_all(cases: Sequence[CaseRuns], out_dir: Path) -> list[str]:
+    """Write every figure of the study into ``out_dir``; return their file names."""
+    names = []
+    for name, make in FIGURES.items():
+        save(make(cases), out_dir / name)
+        names.append(name)
+    return names

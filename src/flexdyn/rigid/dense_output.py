@@ -1,0 +1,60 @@
+"""Dense output of a rigid motion: the solution between the grid points the solver visited.
+
+A slow lift needs few rigid-solver steps (its motion is smooth on the scale of tau), but its
+elastic response rings at the structure's frequencies and must be sampled far more finely.
+`resample_motion` evaluates the rigid motion on any finer grid by piecewise cubic Hermite
+interpolation, which uses the derivatives the solver already has:
+
+* positions from (q, q'):   error O(h^4 max|q''''|)
+* velocities from (q', q''): error O(h^4 max|q'''''|) where the acceleration is smooth
+* accelerations and multipliers by monotone PCHIP: no overshoot where an acceleration jumps
+  (a sine ramp starts and stops with a jump), O(h^3) elsewhere.
+
+The interpolated coordinates satisfy the constraints to the same order; the test suite compares
+them with a direct solve on the fine grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
+
+from flexdyn.errors import ModelError
+from flexdyn.rigid.simulate import RigidMotion
+
+FloatArray = NDArray[np.float64]
+
+
+def resample_motion(motion: RigidMotion, times: FloatArray) -> RigidMotion:
+    """The rigid motion evaluated at ``times`` (s), which must lie within the solved span."""
+    t = motion.time
+    new = np.asarray(times, dtype=float)
+    if new.ndim != 1 or len(new) < 2 or np.any(np.diff(new) <= 0):
+        raise ModelError("resample_motion: times must be a strictly increasing 1-D array of at least two values (s)")
+    span = 1e-9 * max(1.0, t[-1] - t[0])
+    if new[0] < t[0] - span or new[-1] > t[-1] + span:
+        raise ModelError(
+            f"resample_motion: times {new[0]:.6g} to {new[-1]:.6g} s leave the solved span {t[0]:.6g} to {t[-1]:.6g} s"
+        )
+    new = np.clip(new, t[0], t[-1])
+    q = CubicHermiteSpline(t, motion.q, motion.qd, axis=0)(new)
+    qd = CubicHermiteSpline(t, motion.qd, motion.qdd, axis=0)(new)
+
+    def pchip(values: FloatArray) -> FloatArray:
+        return np.asarray(PchipInterpolator(t, values, axis=0)(new))
+
+    return dataclasses.replace(
+        motion,
+        time=new,
+        q=np.asarray(q),
+        qd=np.asarray(qd),
+        qdd=pchip(motion.qdd),
+        lam=pchip(motion.lam),
+        kinetic=pchip(motion.kinetic),
+        potential=pchip(motion.potential),
+        driver_power=pchip(motion.driver_power),
+        external_power=pchip(motion.external_power),
+    )
