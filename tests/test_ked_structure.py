@@ -125,21 +125,22 @@ def test_undeformed_start_rings_about_the_static_sag() -> None:
 
 
 def test_split_and_plain_recursions_converge_to_one_solution(boom) -> None:
-    """The quasi-static split is the same equation: with the segments at the rigid grid the
-    plain seed recursion agrees with it; with 40 segments the split is already converged
-    (against 400) while the plain recursion is not."""
+    """The quasi-static split is the same equation. Reference: a 4x finer rigid grid with 800
+    segments. On the case's grid, 40 split segments are within 2 % of the tip's dynamic
+    amplitude, and so is the plain seed recursion with a segment per grid interval; the plain
+    recursion with 40 segments is off by far more (the held stiffness kicks the structure)."""
     mech, rigid = boom
     point = rigid.case.end_effector
+    fine = solve_rigid_motion(mech, "lifting", times=np.linspace(0.0, 4.0, 1601))
+    ref = simulate_ked(mech, "lifting", flexible="all", rigid=fine, n_segments=800)[f"dynamic_deviation:{point}"][::4]
 
-    def dyn(**kw):
-        return simulate_ked(mech, "lifting", flexible="all", rigid=rigid, **kw)[f"dynamic_deviation:{point}"]
+    def err(**kw):
+        d = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, **kw)[f"dynamic_deviation:{point}"]
+        return float(np.max(np.abs(d - ref)) / np.max(np.abs(ref)))
 
-    split40, split400 = dyn(n_segments=40), dyn(n_segments=400)
-    plain40, plain400 = dyn(n_segments=40, split="none"), dyn(n_segments=400, split="none")
-    amp = np.max(np.abs(split400))
-    assert np.max(np.abs(split40 - split400)) <= 1e-3 * amp
-    assert np.max(np.abs(plain400 - split400)) <= 0.05 * amp
-    assert np.max(np.abs(plain40 - split400)) > 5 * np.max(np.abs(plain400 - split400))
+    split40, plain40, plain400 = err(n_segments=40), err(n_segments=40, split="none"), err(n_segments=400, split="none")
+    assert split40 <= 0.02 and plain400 <= 0.02
+    assert plain40 > 5 * split40
 
 
 def test_acceleration_jumps_are_found_and_cut(boom) -> None:
@@ -148,7 +149,8 @@ def test_acceleration_jumps_are_found_and_cut(boom) -> None:
     # the sine ramp stops at t = 3 s: one jump, between 3.00 and 3.01 s
     assert len(jumps) == 1 and rigid.time[jumps[0]] == pytest.approx(3.0, abs=0.011)
     run = run_ked(mech, "lifting", flexible="cylinders", rigid=rigid)
-    assert run.options["acceleration_jumps_s"] == [pytest.approx(float(rigid.time[jumps[0]]))]
+    # located on the drive signal inside the grid interval: the ramp ends at 3 s
+    assert run.options["acceleration_jumps_s"] == [pytest.approx(3.0, abs=0.01 / 256)]
 
 
 def test_flexibility_choices_and_their_errors(forging) -> None:

@@ -27,7 +27,10 @@ seed recursion on ``z`` is integrated, and both converge to one solution as the 
 cannot follow a jump, so the motion is cut into *pieces* at the grid intervals where the
 accelerations jump (`acceleration_jumps`): each jump interval is one plain segment (``z``
 integrated directly, the load linear across it), and each piece between jumps has its own
-spline. The state ``z, z'`` is carried across.
+spline. The state ``z, z'`` is carried across. The static start is at rest under gravity
+and the external loads at ``t_0``; the inertial loads are not in it, so a drive that starts with
+an acceleration step (the seed's sine ramp) rings from the first instant, as it physically
+would.
 
 Outputs
 -------
@@ -56,7 +59,7 @@ from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
 from flexdyn.ked.integrate import integrate
 from flexdyn.ked.structure import InstantaneousStructure, StructureState, build_structure, element_section_forces
-from flexdyn.ked.system import SegmentMatrices
+from flexdyn.ked.system import SegmentMatrices, SegmentSequence
 from flexdyn.ked.threads import single_blas_thread
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.results import SimulationResult, SolverStats
@@ -82,8 +85,9 @@ def default_segments(duration: float, n_grid: int) -> int:
     return max(1, min(n_grid - 1, DEFAULT_SEGMENTS))
 
 
-def _batch_solve(states: list[StructureState]) -> tuple[FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
-    """Static responses ``K^-1 P`` and ``K^-1 P_gravity`` and the mass-normalised modes of every
+def _batch_solve(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
+    """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` and
+    the mass-normalised modes of every
     state, in batched LAPACK calls (Cholesky of ``T^T M T``, standard symmetric eigenproblem of
     ``L^-1 (T^T K T) L^-T``)."""
     T = np.stack([s.T for s in states])
@@ -94,7 +98,7 @@ def _batch_solve(states: list[StructureState]) -> tuple[FloatArray, FloatArray, 
     Kr = Tt @ K @ T
     Mr = 0.5 * (Mr + np.transpose(Mr, (0, 2, 1)))
     Kr = 0.5 * (Kr + np.transpose(Kr, (0, 2, 1)))
-    rhs = np.stack([np.stack([s.P, s.P_gravity], axis=1) for s in states])  # (n_s, n, 2)
+    rhs = np.stack([np.stack([s.P, s.P_gravity, s.P_gravity + s.P_external], axis=1) for s in states])  # (n_s, n, 3)
     try:
         Lk = np.linalg.cholesky(Kr)
         Lm = np.linalg.cholesky(Mr)
@@ -110,7 +114,7 @@ def _batch_solve(states: list[StructureState]) -> tuple[FloatArray, FloatArray, 
     lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
     phi = T @ (np.transpose(Linv, (0, 2, 1)) @ V)
     omega = np.sqrt(np.clip(lam, 0.0, None))
-    return z[:, :, 0], z[:, :, 1], [(omega[i], phi[i]) for i in range(len(states))]
+    return z[:, :, 0], z[:, :, 1], z[:, :, 2], [(omega[i], phi[i]) for i in range(len(states))]
 
 
 def acceleration_jumps(qdd: FloatArray, *, ratio: float = 20.0) -> NDArray[np.int64]:
@@ -127,20 +131,39 @@ def acceleration_jumps(qdd: FloatArray, *, ratio: float = 20.0) -> NDArray[np.in
     return np.flatnonzero((d > ratio * max(med, 1e-12)) & (d > 1e-6)).astype(np.int64)
 
 
-class _States:
-    """A `KedSystem` over precomputed structure states at the segment boundaries."""
+def _jump_time(case: LoadCase, t0: float, t1: float, n: int = 257) -> float:
+    """Where in ``[t0, t1]`` the drives' accelerations jump (largest step of any driver signal's
+    second derivative on ``n`` sub-samples); the middle if none of them shows one."""
+    sub = np.linspace(t0, t1, n)
+    best, where = 0.0, 0.5 * (t0 + t1)
+    for signal in case.drivers.values():
+        acc = np.asarray(signal.evaluate(sub)[2], dtype=float)
+        d = np.abs(np.diff(acc))
+        if len(d) and float(d.max()) > best:
+            k = int(np.argmax(d))
+            best, where = float(d[k]), 0.5 * (sub[k] + sub[k + 1])
+    return float(where)
 
-    def __init__(self, times: FloatArray, mats: list[SegmentMatrices]) -> None:
+
+class _States:
+    """A `KedSystem` over precomputed structures: ``boundary[k]`` at the segment boundaries
+    ``times[k]`` (their loads), ``held[k]`` anywhere inside segment k (the held matrices)."""
+
+    def __init__(self, times: FloatArray, boundary: list[SegmentMatrices], held: list[SegmentMatrices]) -> None:
         self.times = times
-        self.mats = mats
+        self.boundary = boundary
+        self.held = held
 
     @property
     def n_dof(self) -> int:
-        return self.mats[0].n_dof
+        return self.boundary[0].n_dof
 
     def matrices(self, t: float) -> SegmentMatrices:
         k = int(np.searchsorted(self.times, t, side="right")) - 1
-        return self.mats[min(max(k, 0), len(self.mats) - 1)]
+        span = float(self.times[-1] - self.times[0])
+        if 0 <= k < len(self.times) and abs(t - float(self.times[k])) <= 1e-12 * span:
+            return self.boundary[k]
+        return self.held[min(max(k, 0), len(self.held) - 1)]
 
 
 class KedRun:
@@ -177,6 +200,7 @@ def run_ked(
     n_segments: int | None = None,
     split: Split = "quasi-static",
     load: Literal["constant", "linear"] = "linear",
+    hold: Literal["midpoint", "start"] = "midpoint",
     rigid: RigidMotion | None = None,
     n_frequencies: int = 6,
     progress: bool = False,
@@ -187,6 +211,8 @@ def run_ked(
     case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
     if split not in ("quasi-static", "none"):
         raise ModelError(f"KED: split = {split!r} must be 'quasi-static' or 'none'")
+    if hold not in ("midpoint", "start"):
+        raise ModelError(f"KED: hold = {hold!r} must be 'midpoint' or 'start'")
     if initial_state not in ("static", "undeformed"):
         raise ModelError(f"KED: initial_state = {initial_state!r} must be 'static' or 'undeformed'")
     if rigid is None:
@@ -213,33 +239,45 @@ def run_ked(
 
         bar = tqdm(total=2 * len(idx), desc=f"ked {case_obj.name} ({structure.n_dof} DOF)", unit="seg", leave=False, disable=None)
 
+    # matrices are held at each segment's middle sample (second order in the segment length;
+    # a one-interval segment holds its start), loads are taken at the boundaries
+    mid = (idx[:-1] + idx[1:]) // 2 if hold == "midpoint" else idx[:-1].copy()
+    every = np.unique(np.concatenate([idx, mid]))
     with single_blas_thread(structure.n_dof <= 1000):
-        k_cyl = structure.cylinder_stiffness_along(rigid.q[idx])
-        states = structure.states(
-            rigid.q[idx],
-            rigid.qd[idx],
-            rigid.qdd[idx],
-            seg_t,
-            force_scales=scales[:, idx].T if len(scales) else None,
+        k_cyl = structure.cylinder_stiffness_along(rigid.q[every])
+        all_states = structure.states(
+            rigid.q[every],
+            rigid.qd[every],
+            rigid.qdd[every],
+            grid[every],
+            force_scales=scales[:, every].T if len(scales) else None,
             cylinder_stiffness=k_cyl,
         )
-        z_qs, z_grav, modes = _batch_solve(states)
+        zq_all, zg_all, zr_all, modes_all = _batch_solve(all_states)
+    at_b = np.searchsorted(every, idx)
+    at_m = np.searchsorted(every, mid)
+    states = [all_states[i] for i in at_b]
+    z_qs, z_grav, z_rest = zq_all[at_b], zg_all[at_b], zr_all[at_b]
+    held_states = [all_states[i] for i in at_m]
+    held_modes = [modes_all[i] for i in at_m]
+    modes = [modes_all[i] for i in at_b]
     if bar is not None:
         bar.update(len(idx))
     build_time = _time.perf_counter() - build_start
 
     # pieces: runs of segments between acceleration jumps; a jump interval is one plain segment
     jump_seg = set(int(j) for j in np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1)))
-    pieces: list[tuple[int, int, bool]] = []  # (first boundary, last boundary, split?)
+    pieces: list[tuple[int, int, str]] = []  # (first boundary, last boundary, "split"|"plain"|"jump")
+    smooth = "split" if split == "quasi-static" else "plain"
     j0 = 0
     for j in range(len(idx) - 1):
         if j in jump_seg:
             if j > j0:
-                pieces.append((j0, j, split == "quasi-static"))
-            pieces.append((j, j + 1, False))
+                pieces.append((j0, j, smooth))
+            pieces.append((j, j + 1, "jump"))
             j0 = j + 1
     if j0 < len(idx) - 1:
-        pieces.append((j0, len(idx) - 1, split == "quasi-static"))
+        pieces.append((j0, len(idx) - 1, smooth))
 
     n = structure.n_dof
     z = np.zeros((n_t, n))
@@ -248,7 +286,9 @@ def run_ked(
     omegas: list[FloatArray] = []
     steps = eig = fac = 0
     if initial_state == "static":
-        z_now, v_now = z_qs[0].copy(), np.zeros(n)
+        # at rest under gravity and the external loads: the inertial loads of the motion are
+        # not yet there (a drive that starts with an acceleration step then rings, as it would)
+        z_now, v_now = z_rest[0].copy(), np.zeros(n)
     else:
         z_now, v_now = np.zeros(n), np.zeros(n)
     opts = dict(solver_options)
@@ -258,47 +298,81 @@ def run_ked(
     zeta_opt = solver_options.get("damping_ratio", 0.0)
     zeta_arr = np.atleast_1d(np.asarray(zeta_opt, dtype=float))
     zeta: FloatArray | None = zeta_arr if np.any(zeta_arr > 0) else None
-    for p0, p1, use_split in pieces:
+    jump_times: list[float] = []
+    for p0, p1, kind in pieces:
         sl = slice(int(idx[p0]), int(idx[p1]) + 1)
         out_t = grid[sl]
         times_p = seg_t[p0 : p1 + 1]
+        if kind == "jump":
+            # the loads step inside this grid interval: at the instant the drives' accelerations
+            # jump (located on their signals), from the start structure's to the end one's
+            t_jump = _jump_time(case_obj, float(times_p[0]), float(times_p[1]))
+            jump_times.append(t_jump)
+            seq = SegmentSequence(
+                times=np.array([times_p[0], t_jump, times_p[1]]),
+                segments=[
+                    SegmentMatrices(M=states[p0].M, K=states[p0].K, P=states[p0].P, T=states[p0].T, modes=modes[p0]),
+                    SegmentMatrices(M=states[p1].M, K=states[p1].K, P=states[p1].P, T=states[p1].T, modes=modes[p1]),
+                ],
+            )
+            response = integrate(seq, seq.times, z_now, v_now, solver=solver, t_eval=out_t, load="constant", **opts)
+            z[sl], zdot[sl] = response.z, response.zdot
+            z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
+            frac = np.array([0.0, 1.0])
+            z_static[sl] = z_grav[p0] + frac[:, None] * (z_grav[p1] - z_grav[p0])
+            omegas.append(response.omega[1:])
+            steps += response.stats.steps
+            eig += response.stats.eigensolves
+            fac += response.stats.factorizations
+            if bar is not None:
+                bar.update(1)
+            continue
+        use_split = kind == "split"
+        held = [held_states[j] for j in range(p0, p1)]
+        held_t = grid[mid[p0:p1]]
         if use_split:
             # z = z_s + w with the quasi-static response z_s = K^-1 P (spline): the held
-            # matrices then act on the small remainder w only
+            # matrices then act on the small remainder w only; its load -M z_s'' (- C z_s')
             spline = CubicSpline(times_p, z_qs[p0 : p1 + 1], axis=0)
-            acc_s = spline(times_p, 2)
-            vel_s = spline(times_p, 1)
-            loads = [-(states[j].M @ acc_s[i]) for i, j in enumerate(range(p0, p1 + 1))]
-            if zeta is not None:
-                # modal damping acts on the whole velocity: -C z_s' joins the load of w
-                for i, j in enumerate(range(p0, p1 + 1)):
-                    omega_j, phi_j = modes[j]
-                    mphi = states[j].M @ phi_j
+
+            def residual(st: StructureState, mode: tuple[FloatArray, FloatArray], t_at: FloatArray) -> FloatArray:
+                load_w = -(st.M @ spline(t_at, 2))
+                if zeta is not None:  # modal damping acts on the whole velocity
+                    omega_j, phi_j = mode
+                    mphi = st.M @ phi_j
                     z_j = np.zeros_like(omega_j)
                     if len(zeta) == 1:
                         z_j[:] = zeta[0]
                     else:  # per kept mode; dropped modes undamped, as in the modal solver
                         z_j[: len(zeta)] = zeta[: len(z_j)]
-                    loads[i] = loads[i] - mphi @ (2.0 * z_j * omega_j * (mphi.T @ vel_s[i]))
-            mats = [
-                SegmentMatrices(M=states[j].M, K=states[j].K, P=loads[i], T=states[j].T, modes=modes[j], label=states[j].label)
-                for i, j in enumerate(range(p0, p1 + 1))
-            ]
+                    load_w = load_w - mphi @ (2.0 * z_j * omega_j * (mphi.T @ spline(t_at, 1)))
+                return np.asarray(load_w)
+
+            b_loads = [residual(states[j], modes[j], seg_t[j]) for j in range(p0, p1 + 1)]
+            h_loads = [residual(st, held_modes[j], held_t[i]) for i, (j, st) in enumerate(zip(range(p0, p1), held))]
             base_z, base_v = spline(out_t), spline(out_t, 1)
             w0, wv0 = z_now - spline(times_p[0]), v_now - spline(times_p[0], 1)
         else:
-            mats = [
-                SegmentMatrices(M=states[j].M, K=states[j].K, P=states[j].P, T=states[j].T, modes=modes[j], label=states[j].label)
-                for j in range(p0, p1 + 1)
-            ]
+            b_loads = [states[j].P for j in range(p0, p1 + 1)]
+            h_loads = [st.P for st in held]
             base_z = np.zeros((len(out_t), n))
             base_v = np.zeros_like(base_z)
             w0, wv0 = z_now, v_now
+        b_mats = [
+            SegmentMatrices(M=states[j].M, K=states[j].K, P=b_loads[i], T=states[j].T, modes=modes[j], label=states[j].label)
+            for i, j in enumerate(range(p0, p1 + 1))
+        ]
+        h_mats = [
+            SegmentMatrices(M=st.M, K=st.K, P=h_loads[i], T=st.T, modes=held_modes[j], label=st.label)
+            for i, (j, st) in enumerate(zip(range(p0, p1), held))
+        ]
         callback = None
         if bar is not None:
             def callback(done: int, total: int) -> None:
                 bar.update(1)
-        response = integrate(_States(times_p, mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, progress=callback, **opts)
+        response = integrate(
+            _States(times_p, b_mats, h_mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, hold="midpoint", progress=callback, **opts
+        )
         z[sl] = base_z + response.z
         zdot[sl] = base_v + response.zdot
         z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
@@ -343,7 +417,8 @@ def run_ked(
             "n_segments": len(idx) - 1,
             "split": split,
             "load": load,
-            "acceleration_jumps_s": [float(grid[i]) for i in jumps],
+            "hold": hold,
+            "acceleration_jumps_s": jump_times,
             **{k: v for k, v in last_options.items() if k not in ("hold", "load")},
         },
         stats=stats,
@@ -461,6 +536,7 @@ def simulate_ked(
     n_segments: int | None = None,
     split: Split = "quasi-static",
     load: Literal["constant", "linear"] = "linear",
+    hold: Literal["midpoint", "start"] = "midpoint",
     rigid: RigidMotion | None = None,
     n_frequencies: int = 6,
     progress: bool = False,
@@ -478,8 +554,9 @@ def simulate_ked(
     solver
         ``"modal"`` (modal superposition, piecewise-exact Duhamel) or ``"newmark"``.
     initial_state
-        ``"static"``: static equilibrium under the loads at the start (default);
-        ``"undeformed"``: no deformation at the start (the load drops onto the springs).
+        ``"static"``: at rest in static equilibrium under gravity and the external loads at the
+        start (default; the inertial loads of the motion then set in); ``"undeformed"``: no
+        deformation at the start (the load drops onto the springs).
     n_segments
         Number of segments with frozen matrices (default `default_segments`); the boundaries
         are taken from the rigid grid, so at most its number of intervals.
@@ -487,6 +564,9 @@ def simulate_ked(
         ``"quasi-static"`` (default) or ``"none"`` (plain recursion on z); see the module notes.
     load
         Load rule within a segment: ``"linear"`` (default) or ``"constant"`` (the seed's).
+    hold
+        Where a segment's matrices are frozen: ``"midpoint"`` (default; the rigid grid sample
+        nearest the middle, second order in the segment length) or ``"start"`` (the seed's).
     rigid
         A precomputed `RigidMotion` of the same mechanism and case (reused across flexibility
         choices); its time grid is the output grid.
@@ -512,6 +592,7 @@ def simulate_ked(
         n_segments=n_segments,
         split=split,
         load=load,
+        hold=hold,
         rigid=rigid,
         n_frequencies=n_frequencies,
         progress=progress,
@@ -550,7 +631,7 @@ def frequencies_along_motion(
     idx = np.unique(np.round(np.linspace(0, n_t - 1, max(2, min(n_samples, n_t)))).astype(np.int64))
     with single_blas_thread(structure.n_dof <= 1000):
         states = structure.states(rigid.q[idx], rigid.qd[idx], rigid.qdd[idx], rigid.time[idx])
-        _, _, modes = _batch_solve(states)
+        _, _, _, modes = _batch_solve(states)
     r = modes[0][0].shape[0]
     if not 1 <= n_modes <= r:
         raise ModelError(f"KED: n_modes = {n_modes} must lie in [1, {r}] (the structure's free DOFs)")

@@ -116,6 +116,8 @@ class StructureState:
         Total load (gravity, external forces, inertial loads of the rigid motion), (n_dof,) N.
     P_gravity
         Gravity loads alone, (n_dof,) N (for the static sag).
+    P_external
+        External point forces alone, (n_dof,) N.
     cylinder_stiffness
         Axial stiffness of each flexible cylinder, N/m, (n_flexible_cylinders,).
     """
@@ -126,6 +128,7 @@ class StructureState:
     P: FloatArray
     P_gravity: FloatArray
     cylinder_stiffness: FloatArray
+    P_external: FloatArray
     label: str = ""
 
 
@@ -271,6 +274,7 @@ class InstantaneousStructure:
         P = np.zeros(n)
         Pg = np.zeros(n)
         g = self.gravity
+        Pe = np.zeros(n)
         all_att = np.arange(len(self.att.body))
         host_all, G_all = self._G(q, all_att)
         pos_all = self.point_positions_of(q, all_att)
@@ -329,7 +333,8 @@ class InstantaneousStructure:
             scale = np.ones(len(self.force_att)) if force_scale is None else force_scale
             f = np.zeros((len(self.force_att), 3))
             f[:, :2] = self.force_vec * scale[:, None]
-            _add_vectors(P, host, np.einsum("kji,kj->ki", G, f), host >= 0)
+            _add_vectors(Pe, host, np.einsum("kji,kj->ki", G, f), host >= 0)
+            P = P + Pe
         # flexible cylinders: axial springs
         k_cyl = np.zeros(len(self.cyl_flex))
         if len(self.cyl_flex):
@@ -343,7 +348,7 @@ class InstantaneousStructure:
             _add_blocks(K, hosts, blocks, hosts >= 0)
         # constraints
         T = self._constraint_basis(pos_all, host_all, G_all, t)
-        return StructureState(M=M, K=K, T=T, P=P, P_gravity=Pg, cylinder_stiffness=k_cyl, label=f"t = {t:.6g} s")
+        return StructureState(M=M, K=K, T=T, P=P, P_gravity=Pg, P_external=Pe, cylinder_stiffness=k_cyl, label=f"t = {t:.6g} s")
 
     def states(
         self,
@@ -367,6 +372,7 @@ class InstantaneousStructure:
         K = np.zeros((ns, n, n))
         P = np.zeros((ns, n))
         Pg = np.zeros((ns, n))
+        Pe = np.zeros((ns, n))
         # attachments over time
         a = self.att
         nb_att = np.maximum(a.body, 0)
@@ -452,7 +458,8 @@ class InstantaneousStructure:
             f = np.zeros((ns, len(fa), 3))
             f[:, :, :2] = self.force_vec[None] * scale[:, :, None]
             okh = host >= 0
-            _scatter_add(P, host[okh], np.einsum("skji,skj->ski", Gf, f)[:, okh])
+            _scatter_add(Pe, host[okh], np.einsum("skji,skj->ski", Gf, f)[:, okh])
+            P += Pe
         # flexible cylinders
         k_cyl = np.zeros((ns, len(self.cyl_flex)))
         Kf = K.reshape(ns, n * n)
@@ -485,7 +492,9 @@ class InstantaneousStructure:
         M = 0.5 * (M + np.transpose(M, (0, 2, 1)))
         K = 0.5 * (K + np.transpose(K, (0, 2, 1)))
         return [
-            StructureState(M=M[i], K=K[i], T=Ts[i], P=P[i], P_gravity=Pg[i], cylinder_stiffness=k_cyl[i], label=f"t = {float(times[i]):.6g} s")
+            StructureState(
+                M=M[i], K=K[i], T=Ts[i], P=P[i], P_gravity=Pg[i], P_external=Pe[i], cylinder_stiffness=k_cyl[i], label=f"t = {float(times[i]):.6g} s"
+            )
             for i in range(ns)
         ]
 
