@@ -208,7 +208,11 @@ def modal_vs_newmark() -> list[Check]:
     differ only by Newmark's time discretization. Its period error ``(w h)^2 / 12`` per radian,
     accumulated over the run's duration T, bounds the difference of the tip's dynamic deviation,
     relative to its amplitude, by ``w1 T (w1 h)^2 / 12`` (w1: highest first-mode frequency along
-    the motion; the higher modes carry little of the tip motion). Halving h must quarter it."""
+    the motion). Both run with 2 % modal damping: the drive starts and stops with an acceleration
+    step that also rings the stiff axial modes of the arm (hundreds of Hz), which an undamped
+    Newmark run resolves only for h << 1 ms; damped, they die out in both solvers within a few
+    milliseconds and the comparison is about the low modes, where the bound applies. Halving h
+    must quarter the difference."""
     from pathlib import Path
 
     from flexdyn.ked.simulate import simulate_ked
@@ -219,7 +223,8 @@ def modal_vs_newmark() -> list[Check]:
     mech = load_mechanism(path)
     rigid = solve_rigid_motion(mech, "lifting")
     point = rigid.case.end_effector
-    ref = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40)
+    zeta = 0.02
+    ref = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40, damping_ratio=zeta)
     dyn = ref[f"dynamic_deviation:{point}"]
     amplitude = float(np.max(np.abs(dyn)))
     seg_dt = float(rigid.time[-1] - rigid.time[0]) / int(ref.meta["n_segments"])
@@ -227,7 +232,7 @@ def modal_vs_newmark() -> list[Check]:
     T = float(rigid.time[-1] - rigid.time[0])
     errors = []
     for sub in (30, 60):
-        nm = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40, solver="newmark", substeps=sub)
+        nm = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40, solver="newmark", substeps=sub, damping_ratio=zeta)
         errors.append(float(np.max(np.abs(nm[f"dynamic_deviation:{point}"] - dyn)) / amplitude))
     h = seg_dt / 60
     bound = w1 * T * (w1 * h) ** 2 / 12
