@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from flexdyn.errors import ModelError
 from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.model.mechanism_loader import load_mechanism
@@ -62,7 +63,7 @@ def _plugins() -> list[Any]:
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("run", help="simulate a load case of a mechanism model")
-    p.add_argument("model", type=Path, help="mechanism model file (TOML)")
+    p.add_argument("model", type=Path, help="model file (TOML): a planar mechanism, a serial arm ([arm]) or a nonlinear system ([system])")
     p.add_argument("--case", metavar="NAME", help="load case (required if the model has several)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (replaced atomically)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -77,6 +78,9 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    kind = model_kind(args.model)
+    if kind != "mechanism":
+        return _run_other(args, kind)
     mechanism = load_mechanism(args.model)
     case = mechanism.case(args.case)
     methods: dict[str, MethodFunction] = getattr(args, "_methods", METHODS)
@@ -86,6 +90,102 @@ def run(args: argparse.Namespace) -> int:
     print(f"flexdyn run: {mechanism.name} / {case.name} ({args.method}): {len(result.time)} steps in "
           f"{result.stats.wall_time_s:.2f} s -> {args.out}")
     return 0
+
+
+def model_kind(path: Path) -> str:
+    """``"mechanism"`` (planar linkage), ``"flexible_system"`` (a nonlinear model file with
+    ``[system]``) or ``"serial_arm"`` (a D-H arm with ``[arm]``), from the file's tables."""
+    from flexdyn.model.fields import load_toml
+
+    data = load_toml(path)
+    system = data.get("system")
+    if isinstance(system, dict) and "dim" in system:
+        return "flexible_system"
+    if isinstance(data.get("arm"), dict):
+        return "serial_arm"
+    return "mechanism"
+
+
+ALLOWED_METHODS = {"flexible_system": ("nonlinear",), "serial_arm": ("rigid", "nonlinear")}
+
+
+def _run_other(args: argparse.Namespace, kind: str) -> int:
+    """Run a nonlinear model file or a serial arm and write the generic outputs."""
+    if args.method not in ALLOWED_METHODS[kind]:
+        raise ModelError(
+            f"--method {args.method}: a {kind.replace('_', ' ')} file runs with "
+            f"{' or '.join(ALLOWED_METHODS[kind])}; '{args.method}' needs a planar mechanism file",
+            source=str(args.model),
+        )
+    if kind == "flexible_system":
+        from flexdyn.model.nonlinear_loader import run_nonlinear_model
+
+        result = run_nonlinear_model(args.model, args.case, args)
+    elif args.method == "rigid":
+        from flexdyn.model.serial_loader import load_serial_arm
+        from flexdyn.rigid.serial_dynamics import simulate_serial_rigid
+
+        result = simulate_serial_rigid(load_serial_arm(args.model, extra_tables=("pan", "flexible")))
+    else:
+        from flexdyn.model.fields import load_toml
+        from flexdyn.model.serial_loader import serial_arm_from_dict
+        from flexdyn.studies.percussion import flexible_analysis, parse_flexible_settings
+
+        data = load_toml(args.model)
+        arm = serial_arm_from_dict(data, source=str(args.model), extra_tables=("pan", "flexible"))
+        settings = parse_flexible_settings(data.get("flexible"), arm.n_joints, source=str(args.model))
+        result = flexible_analysis(arm, settings)
+    with atomic_output_dir(args.out) as work:
+        result.to_csv(work / "results.csv")
+        atomic_write_json(work / "summary.json", generic_summary(result))
+        if not args.no_plots:
+            _generic_plots(result, work)
+    print(f"flexdyn run: {args.model} ({args.method}): {len(result.time)} steps in {result.stats.wall_time_s:.2f} s -> {args.out}")
+    return 0
+
+
+def generic_summary(result: SimulationResult) -> dict[str, Any]:
+    """Extremes of every point, joint and stress signal of a result, for summary.json."""
+    out: dict[str, Any] = {
+        "method": result.method,
+        "time_span_s": [float(result.time[0]), float(result.time[-1])],
+        "steps": len(result.time),
+        "points_m": {},
+        "joints": {},
+        "max_von_mises_MPa": {},
+        "solver": {"steps": result.stats.steps, "newton_iterations": result.stats.newton_iterations,
+                   "wall_time_s": result.stats.wall_time_s, "success": result.stats.success},
+        "meta": {k: v for k, v in result.meta.items() if isinstance(v, (str, int, float, bool, list))},
+    }
+    for name in result.names("point"):
+        xyz = np.asarray(result[f"point:{name}"])
+        out["points_m"][name] = {"start": xyz[0].tolist(), "end": xyz[-1].tolist(), "range": np.ptp(xyz, axis=0).tolist()}
+    for name in result.names("joint_angle"):
+        entry = {"angle_range_rad": [float(np.min(result[f"joint_angle:{name}"])), float(np.max(result[f"joint_angle:{name}"]))]}
+        if f"joint_torque:{name}" in result.signals:
+            entry["max_abs_torque_Nm"] = float(np.max(np.abs(result[f"joint_torque:{name}"])))
+        out["joints"][name] = entry
+    for kind in ("stress_vm_max", "stress_vm"):
+        for name in result.names(kind):
+            out["max_von_mises_MPa"][name] = 1e-6 * float(np.max(result[f"{kind}:{name}"]))
+    return out
+
+
+def _generic_plots(result: SimulationResult, directory: Path) -> None:
+    from flexdyn.post.nonlinear_plots import plot_histories, save
+
+    t = result.time
+    for name in result.names("point"):
+        xyz = np.asarray(result[f"point:{name}"])
+        curves = [(axis, t, xyz[:, j]) for j, axis in enumerate("xyz"[: xyz.shape[1]])]
+        save(plot_histories(curves, ylabel="position (m)", title=f"point {name}"), directory / f"point_{name}.png")
+    joints = result.names("joint_angle")
+    if joints:
+        fig = plot_histories([(j, t, result[f"joint_angle:{j}"]) for j in joints], ylabel="joint angle (rad)", title="joint angles")
+        save(fig, directory / "joint_angles.png")
+        torques = [(j, t, result[f"joint_torque:{j}"]) for j in joints if f"joint_torque:{j}" in result.signals]
+        if torques:
+            save(plot_histories(torques, ylabel="joint torque (N m)", title="joint torques"), directory / "joint_torques.png")
 
 
 def results_table(result: SimulationResult) -> tuple[list[str], list[np.ndarray]]:
