@@ -283,6 +283,26 @@ class Joint:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class DistanceConstraint:
+    """The distance between two points follows ``length`` (m, a signal) or stays constant.
+
+    A hydraulic cylinder driven by its length, or locked, seen as rigid (2D only). ``a = None``
+    fixes that end at ``ground_point`` (m). The constraint force is reported as
+    ``cylinder_force:<name>`` (N, tension positive) and ``cylinder_length:<name>`` (m).
+    """
+
+    name: str
+    b: Anchor
+    a: Anchor | None = None
+    ground_point: tuple[float, ...] = ()
+    length: Signal | None = None
+
+    def __post_init__(self) -> None:
+        if self.a is None and not self.ground_point:
+            raise ModelError(f"distance constraint '{self.name}': give anchor a or a ground_point")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class PointLoad:
     """A dead load at ``at``: ``force`` (N) and ``moment`` (N m; 2D a float about z, 3D a vector),
     multiplied by ``scale(t)`` (default 1)."""
@@ -343,6 +363,7 @@ class FlexibleSystem:
     loads: tuple[PointLoad, ...] = ()
     outputs: tuple[PointOutput, ...] = ()
     probes: tuple[StressProbe, ...] = ()
+    distances: tuple[DistanceConstraint, ...] = ()
     gravity: tuple[float, ...] = field(default=())
     rayleigh_alpha: float = 0.0
     rayleigh_beta: float = 0.0
@@ -391,6 +412,11 @@ class FlexibleSystem:
             check_anchor(f"joint '{j.name}' (a)", j.a)
         for m in self.point_masses:
             check_anchor(f"point mass '{m.name}'", m.at)
+        for dc in self.distances:
+            check_anchor(f"distance constraint '{dc.name}' (b)", dc.b)
+            check_anchor(f"distance constraint '{dc.name}' (a)", dc.a)
+            if self.dim != 2:
+                pc.add(f"distance constraint '{dc.name}': only 2D systems support distance constraints")
         for ld in self.loads:
             check_anchor(f"load '{ld.name}'", ld.at)
             if len(ld.force) != self.dim:

@@ -188,6 +188,22 @@ class System2D:
                 else:
                     self.cons.append(_Con("rotation", j.name, nb, db, na, da, (0.0, 0.0), theta_ref, rot_signal, row))
                     row += 1
+        self.distance_rows: dict[str, int] = {}
+        for dc in model.distances:
+            nb, db = self.anchor(dc.b)
+            if dc.a is None:
+                na, da = -1, (0.0, 0.0)
+                gp = (float(dc.ground_point[0]), float(dc.ground_point[1]))
+            else:
+                na, da = self.anchor(dc.a)
+                p0 = self._point0(na, da)
+                gp = (float(p0[0]), float(p0[1]))
+            L0 = float(np.linalg.norm(self._point0(nb, db) - np.asarray(gp)))
+            if L0 <= 0:
+                pc.add(f"distance constraint '{dc.name}': its two points coincide")
+            self.cons.append(_Con("distance", dc.name, nb, db, na, da, gp, L0, dc.length, row))
+            self.distance_rows[dc.name] = row
+            row += 1
         pc.raise_if_any()
         self.fixed = fixed
         self.n_con = row
@@ -239,12 +255,16 @@ class System2D:
         return out if q.ndim == 2 else out[0]
 
     # ---- MechanicalProblem -----------------------------------------------------------------
+    initial_velocity: FloatArray | None = None  # (n_tan,) set before integrating to start moving
+    rigid_acceleration0: FloatArray | None = None  # (n_tan,) rigid-motion accelerations at the start (method.py)
+
     def initial_state(self) -> tuple[FloatArray, FloatArray]:
         q = np.empty(self.n_tan)
         q[0::3] = self.node_X0[:, 0]
         q[1::3] = self.node_X0[:, 1]
         q[2::3] = self.node_theta0
-        return q, np.zeros(self.n_tan)
+        v = np.zeros(self.n_tan) if self.initial_velocity is None else np.asarray(self.initial_velocity, dtype=float).copy()
+        return q, v
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         return q + dq
@@ -305,6 +325,11 @@ class System2D:
                 pb = self._pt(q, c.node_b, c.offset_b)
                 pa = self._pt(q, c.node_a, c.offset_a) if c.node_a >= 0 else np.asarray(c.ground_point)
                 g[c.row: c.row + 2] = pb - pa
+            elif c.kind == "distance":
+                d = self._pt(q, c.node_b, c.offset_b) - (self._pt(q, c.node_a, c.offset_a) if c.node_a >= 0
+                                                         else np.asarray(c.ground_point))
+                length = c.signal(t)[0] if c.signal is not None else c.theta_ref
+                g[c.row] = float(np.hypot(d[0], d[1])) - length
             else:
                 phi = c.signal(t)[0] if c.signal is not None else 0.0
                 g[c.row] = q[3 * c.node_b + 2] - q[3 * c.node_a + 2] - c.theta_ref - phi
@@ -328,6 +353,19 @@ class System2D:
                     G[c.row + 1, 3 * node + 1] += sign
                     G[c.row, 3 * node + 2] += sign * (-sth * d[0] - cth * d[1])
                     G[c.row + 1, 3 * node + 2] += sign * (cth * d[0] - sth * d[1])
+            elif c.kind == "distance":
+                dvec = self._pt(q, c.node_b, c.offset_b) - (self._pt(q, c.node_a, c.offset_a) if c.node_a >= 0
+                                                            else np.asarray(c.ground_point))
+                unit = dvec / float(np.hypot(dvec[0], dvec[1]))
+                for node, off, sign in ((c.node_b, c.offset_b, 1.0), (c.node_a, c.offset_a, -1.0)):
+                    if node < 0:
+                        continue
+                    th = q[3 * node + 2]
+                    cth, sth = math.cos(th), math.sin(th)
+                    G[c.row, 3 * node] += sign * unit[0]
+                    G[c.row, 3 * node + 1] += sign * unit[1]
+                    G[c.row, 3 * node + 2] += sign * (unit[0] * (-sth * off[0] - cth * off[1])
+                                                      + unit[1] * (cth * off[0] - sth * off[1]))
             else:
                 G[c.row, 3 * c.node_b + 2] += 1.0
                 G[c.row, 3 * c.node_a + 2] -= 1.0
@@ -365,6 +403,27 @@ class System2D:
                     cth, sth = math.cos(th), math.sin(th)
                     acc += sign * -om * om * np.array([cth * d[0] - sth * d[1], sth * d[0] + cth * d[1]])
                 rhs[c.row: c.row + 2] = -acc
+            elif c.kind == "distance":
+                pts, vels, accs = [], [], []
+                for node, d in ((c.node_b, c.offset_b), (c.node_a, c.offset_a)):
+                    if node < 0:
+                        pts.append(np.asarray(c.ground_point))
+                        vels.append(np.zeros(2))
+                        accs.append(np.zeros(2))
+                        continue
+                    th, om = q[3 * node + 2], v[3 * node + 2]
+                    cth, sth = math.cos(th), math.sin(th)
+                    Rd = np.array([cth * d[0] - sth * d[1], sth * d[0] + cth * d[1]])
+                    pts.append(q[3 * node: 3 * node + 2] + Rd)
+                    vels.append(v[3 * node: 3 * node + 2] + om * np.array([-Rd[1], Rd[0]]))
+                    accs.append(-om * om * Rd)
+                dvec = pts[0] - pts[1]
+                dist = float(np.hypot(dvec[0], dvec[1]))
+                u = dvec / dist
+                dv = vels[0] - vels[1]
+                curvature = (float(dv @ dv) - float(u @ dv) ** 2) / dist
+                ldd = c.signal(t)[2] if c.signal is not None else 0.0
+                rhs[c.row] = ldd - float(u @ (accs[0] - accs[1])) - curvature
             else:
                 rhs[c.row] = c.signal(t)[2] if c.signal is not None else 0.0
         # prescribed DOFs are not unknowns: move their accelerations to the right side
@@ -414,6 +473,8 @@ class System2D:
     def describe_constraint(self, k: int) -> str:
         for c in self.cons:
             rows = 2 if c.kind == "position" else 1
+            if c.kind == "distance" and c.row == k:
+                return f"cylinder/distance constraint '{c.joint}'"
             if c.row <= k < c.row + rows:
                 return f"joint '{c.joint}' ({c.kind} constraint)"
         return f"constraint row {k}"

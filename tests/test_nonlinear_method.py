@@ -1,0 +1,79 @@
+"""`flexdyn run MODEL --method nonlinear` on mechanism files, and the distance (cylinder) constraint."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexdyn.errors import ModelError
+from flexdyn.nonlinear.model import Anchor, DistanceConstraint, FlexibleSystem, RigidBody
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_distance_constraint_pendulum_has_the_elliptic_period():
+    # a body on a massless rigid rod of length l (distance constraint to a ground point); its own
+    # rotation is free, so it swings as a point mass: T = 4 sqrt(l/g) K(sin^2(theta0/2));
+    # h = T/400 -> period error ~1.6e-4 (pendulum case) -> tolerance 5e-4
+    from scipy.special import ellipk
+
+    l, g, th0 = 0.7, 9.81, math.radians(100.0)
+    T = 4.0 * math.sqrt(l / g) * float(ellipk(math.sin(th0 / 2) ** 2))
+    model = FlexibleSystem(
+        name="rod pendulum", dim=2, gravity=(0.0, -g),
+        bodies=(RigidBody(name="bob", mass=1.0, inertia=1e-3, position=(l * math.sin(th0), -l * math.cos(th0))),),
+        distances=(DistanceConstraint(name="rod", b=Anchor(body="bob"), ground_point=(0.0, 0.0)),),
+        outputs=(),
+    )
+    from flexdyn.nonlinear.simulate import simulate_trajectory
+
+    _, traj = simulate_trajectory(model, t_end=1.3 * T, dt=T / 400)
+    xy = np.asarray(traj.q)[:, :2]
+    angle = np.arctan2(xy[:, 0], -xy[:, 1])  # from the downward vertical
+    t = traj.time
+    late = np.nonzero(t > 0.5 * T)[0]
+    j = int(late[np.argmax(angle[late])])
+    c = np.polyfit(t[j - 3:j + 4] - t[j], angle[j - 3:j + 4], 2)
+    period = t[j] - c[1] / (2 * c[0])
+    assert abs(period - T) < 5e-4 * T
+    r = np.hypot(xy[:, 0], xy[:, 1])
+    assert np.abs(r - l).max() < 1e-9
+
+
+def _args(**kw):
+    base = dict(nl_substeps=10, rho_inf=0.9, nl_initial_state="quasi-static")
+    base.update(kw)
+    return argparse.Namespace(**base)
+
+
+def test_fourbar_on_the_nonlinear_engine_follows_the_rigid_motion():
+    from flexdyn.model.mechanism_loader import load_mechanism
+    from flexdyn.nonlinear import method
+    from flexdyn.rigid.simulate import simulate_rigid
+
+    mech = load_mechanism(EXAMPLES / "fourbar.toml")
+    case = mech.case(None)
+    res = method.run(mech, case, _args())
+    rigid = simulate_rigid(mech, case.name)
+    # started in quasi-static equilibrium, the flexible linkage needs the rigid drive torque up
+    # to its small elastic vibration: measured 0.3 % of the peak; tolerance 2 %
+    torque_diff = np.abs(res["joint_torque:A"] - rigid["joint_torque:A"]).max()
+    assert torque_diff < 0.02 * np.abs(rigid["joint_torque:A"]).max()
+    assert np.allclose(res["joint_angle:A"], rigid["joint_angle:A"], atol=1e-9)
+    # the steel-tube coupler deviates by micrometres (4.4e-6 m measured; KED 4.8e-6 m)
+    dev = np.abs(res["deviation:P"]).max()
+    assert 1e-7 < dev < 2e-5
+    assert res.method == "nonlinear" and res.meta["end_effector"] == "P"
+
+
+def test_sliders_are_reported_not_ignored():
+    from flexdyn.model.mechanism_loader import load_mechanism
+    from flexdyn.nonlinear import method
+
+    mech = load_mechanism(EXAMPLES / "slider_crank.toml")
+    with pytest.raises(ModelError, match="slider joint"):
+        method.run(mech, mech.case(None), _args())
