@@ -46,9 +46,9 @@ segment's structure, Hz).
 
 from __future__ import annotations
 
-import math
 import time as _time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -166,17 +166,15 @@ class _States:
         return self.held[min(max(k, 0), len(self.held) - 1)]
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
 class KedRun:
     """Everything a KED run computed, before it is flattened into a `SimulationResult`.
 
     Attributes: ``structure``, ``rigid`` (`RigidMotion`), ``segment_index`` (indices of the
     segment boundaries in the rigid grid), ``time`` (output grid, s), ``z``, ``zdot`` (elastic
-    displacements and velocities, (n_t, n_dof)), ``z_static`` (sag under gravity alone),
-    ``omega`` (rad/s per segment).
+    displacements (m, rad) and velocities, (n_t, n_dof)), ``z_static`` (sag under gravity
+    alone, (n_t, n_dof)), ``omega`` (rad/s, (n_seg, n_modes)), ``options``, ``stats``.
     """
-
-    def __init__(self, **kw: Any) -> None:
-        self.__dict__.update(kw)
 
     structure: InstantaneousStructure
     rigid: RigidMotion
