@@ -284,3 +284,17 @@ def test_slider_motor_and_external_force_paths() -> None:
     r = simulate_ked(mech, "spin_up", flexible="all", rigid=rigid)
     assert np.all(r["frequency:1"] > 100.0)
     assert np.all(np.isfinite(r["deviation:P"])) and np.max(np.abs(r["deviation:P"])) > 0
+
+
+def test_cli_run_method_ked(tmp_path: Path) -> None:
+    import json
+
+    from flexdyn.cli.main import main
+
+    out = tmp_path / "run"
+    rc = main(["run", str(EXAMPLES / "hydraulic_boom.toml"), "--case", "holding", "--method", "ked", "--flexible", "cylinders", "--no-plots", "--out", str(out)])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["method"] == "ked" and summary["meta"]["flexible_cylinders"] == ["lift"]
+    header = (out / "signals.csv").read_text().splitlines()[0]
+    assert "deviation:T_y [m]" in header and "frequency:1 [Hz]" in header
