@@ -33,16 +33,18 @@ def arm_model(elements: tuple[int, ...], stiffness_scale: float = 1.0) -> Any:
     return build_flexible_model(arm, FlexibleSettings(elements_per_link=elements), stiffness_scale=stiffness_scale)
 
 
-def run(elements: tuple[int, ...], dt: float, repeats: int = 1, stiffness_scale: float = 1.0) -> tuple[Any, float]:
+def run(elements: tuple[int, ...], dt: float, repeats: int = 1, stiffness_scale: float = 1.0) -> tuple[Any, float, float]:
+    """``(result, median wall time s, median CPU time s)`` of the 0.4 s run."""
     model = arm_model(elements, stiffness_scale)
-    walls = []
+    walls, cpus = [], []
     res = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = simulate(model, t_end=0.4, dt=dt)
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
     assert res is not None
-    return res, statistics.median(walls)
+    return res, statistics.median(walls), statistics.median(cpus)
 
 
 def on_grid(res: Any, t: np.ndarray, key: str) -> np.ndarray:
@@ -102,21 +104,22 @@ def main() -> None:
         return
     ref_res = ((8, 2, 8, 4), 2.5e-4) if args.quick else ((12, 2, 12, 6), 1.25e-4)
     print(f"reference: elements {ref_res[0]}, dt {ref_res[1] * 1e3:g} ms ...", flush=True)
-    ref, ref_wall = run(*ref_res)
-    stiff, _ = run((2, 1, 2, 1), 5e-4, stiffness_scale=1e4)
+    ref, ref_wall, _ = run(*ref_res)
+    stiff, _, _ = run((2, 1, 2, 1), 5e-4, stiffness_scale=1e4)
     print(f"  wall {ref_wall:.1f} s, {ref.stats.steps} steps")
     cases = [((3, 1, 3, 1), 1e-3), ((6, 1, 6, 3), 5e-4)] if args.quick else \
         [((3, 1, 3, 1), 1e-3), ((4, 1, 4, 2), 1e-3), ((6, 1, 6, 3), 1e-3), ((6, 1, 6, 3), 5e-4), ((8, 2, 8, 4), 5e-4)]
     if args.convergence:
         cases = [((n, max(1, n // 4), n, max(1, n // 2)), 2.5e-4) for n in (2, 4, 8)] + \
                 [((8, 2, 8, 4), dt) for dt in (2e-3, 1e-3, 5e-4)]
-    print(f"{'elements':>14} {'dt ms':>6} {'wall s':>7} {'steps/s':>8} {'it/step':>7} {'tip err mm':>10} "
+    print("(wall time on a shared machine; CPU time = this process only)")
+    print(f"{'elements':>14} {'dt ms':>6} {'wall s':>7} {'CPU s':>6} {'steps/s':>8} {'it/step':>7} {'tip err mm':>10} "
           f"{'/deviation':>10} {'torque err':>10} {'vM err':>8}")
     for elements, dt in cases:
-        res, wall = run(elements, dt, repeats=1 if args.convergence else 3)
+        res, wall, cpu = run(elements, dt, repeats=1 if args.convergence else 3)
         c = compare(res, ref, stiff)
         it = res.stats.newton_iterations / res.stats.steps
-        print(f"{str(elements):>14} {dt * 1e3:6.3g} {wall:7.2f} {res.stats.steps / wall:8.0f} {it:7.2f} "
+        print(f"{str(elements):>14} {dt * 1e3:6.3g} {wall:7.2f} {cpu:6.2f} {res.stats.steps / wall:8.0f} {it:7.2f} "
               f"{c['tip_err_mm']:10.4f} {c['tip_err_rel_deviation']:10.2e} {c['peak_torque_rel_err']:10.2e} "
               f"{c['peak_vm_rel_err']:8.2e}", flush=True)
     print(f"tip elastic deviation (reference vs stiff links): max {c['deviation_mm']:.3f} mm")

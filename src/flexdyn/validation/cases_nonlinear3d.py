@@ -113,12 +113,14 @@ def tilted_pendulum_case() -> list[Check]:
 # --------------------------------------------------------------------------------------------
 # (b) rotating cantilever, flapwise (out-of-plane) bending: centrifugal stiffening
 # --------------------------------------------------------------------------------------------
-def ritz_flapwise_frequency(Omega_bar: float, n_terms: int = 9) -> float:
-    """First flapwise frequency ``w sqrt(rhoA L^4/EI)`` of a uniform rotating cantilever (hub radius 0).
+def ritz_flapwise_mode(Omega_bar: float, n_terms: int = 9) -> tuple[float, FloatArray, FloatArray]:
+    """First flapwise mode of a uniform rotating cantilever (hub radius 0) by Rayleigh-Ritz.
 
-    Rayleigh-Ritz on ``U = 1/2 int EI w''^2 + T w'^2``, ``T = rhoA Omega^2 (L^2 - x^2)/2``,
-    with the clamped-free basis ``xi^2 .. xi^(n+1)`` and exact monomial integrals (independent of
-    the FE code). Converges from above; 9 terms are exact to ~1e-9.
+    ``U = 1/2 int EI w''^2 + T w'^2``, ``T = rhoA Omega^2 (L^2 - x^2)/2``, on the clamped-free
+    basis ``xi^p``, p = 2 .. n+1, with exact monomial integrals (independent of the FE code).
+    Returns ``(w_bar, powers, coefficients)``: ``w sqrt(rhoA L^4/EI)`` and the shape
+    ``phi(xi) = sum c_k xi^p_k`` normalised to ``phi(1) = 1``. Converges from above; 9 terms are
+    exact to ~1e-9.
     """
     p = np.arange(2, n_terms + 2, dtype=float)
     pi, pj = p[:, None], p[None, :]
@@ -126,8 +128,14 @@ def ritz_flapwise_frequency(Omega_bar: float, n_terms: int = 9) -> float:
     # int (1 - xi^2) p q xi^(p+q-2) = p q [1/(p+q-1) - 1/(p+q+1)]
     Kg = 0.5 * Omega_bar**2 * pi * pj * (1.0 / (pi + pj - 1) - 1.0 / (pi + pj + 1))
     M = 1.0 / (pi + pj + 1)
-    w2 = sla.eigh(Kb + Kg, M, eigvals_only=True, subset_by_index=[0, 0])[0]
-    return float(math.sqrt(w2))
+    w2, vec = sla.eigh(Kb + Kg, M, subset_by_index=[0, 0])
+    c = vec[:, 0] / vec[:, 0].sum()
+    return float(math.sqrt(w2[0])), p, c
+
+
+def ritz_flapwise_frequency(Omega_bar: float, n_terms: int = 9) -> float:
+    """``w sqrt(rhoA L^4/EI)`` of the first flapwise mode (see `ritz_flapwise_mode`)."""
+    return ritz_flapwise_mode(Omega_bar, n_terms)[0]
 
 
 def rotating_cantilever_frequency(Omega_bar: float, *, n_elements: int, dt: float, n_half_periods: int = 4) -> tuple[float, float]:
@@ -135,9 +143,11 @@ def rotating_cantilever_frequency(Omega_bar: float, *, n_elements: int, dt: floa
     EI = 50 N m^2, rhoA = 1 kg/m, L = 1 m spun about z at ``Omega_bar sqrt(EI/(rhoA L^4))``.
 
     The spinning frequency comes from a time simulation: hub revolute about z with a prescribed
-    angle ``Omega t``, the beam starts in rigid rotation with a small flapwise velocity of shape
-    ``(x/L)^2``; the frequency is read from the tip's z (unaffected by the rotation about z).
-    The frequency at rest is the engine's linearised one on the same mesh.
+    angle ``Omega t``; the beam starts in rigid rotation plus a small flapwise velocity in the
+    shape of the Ritz mode; the frequency is read from the zero crossings of the modal
+    coordinate ``sum_i m_i phi(x_i) z_i(t)`` (z is unaffected by the rotation about z; the
+    projection filters the higher modes). The frequency at rest is the engine's linearised one
+    on the same mesh.
     """
     L, EI, rhoA = 1.0, 50.0, 1.0
     scale = math.sqrt(EI / (rhoA * L**4))
@@ -153,17 +163,20 @@ def rotating_cantilever_frequency(Omega_bar: float, *, n_elements: int, dt: floa
     )
     system = System3D(model)
     w_rest = float(natural_frequencies(system, n_modes=1)[0] * 2 * math.pi)
+    w_bar, powers, coef = ritz_flapwise_mode(Omega_bar)
     q0, _ = system.initial_state()
     v = system.rigid_motion_velocity(q0, np.array([0.0, 0.0, Om]), np.zeros(3)).reshape(-1, 6)
     xi = q0.x[:, 0] / L
-    amp = 1e-3 * scale  # tip velocity amplitude, m/s: a linear (1 mm scale) oscillation
-    v[:, 2] += amp * xi**2
-    v[:, 4] += -amp * 2 * xi / L  # section rotation about local y = -dw/dx (section axes = global here)
-    w_guess = ritz_flapwise_frequency(Omega_bar) * scale
-    t_end = (n_half_periods + 0.6) * math.pi / w_guess
+    phi = (xi[:, None] ** powers[None, :]) @ coef
+    dphi = (powers[None, :] * xi[:, None] ** (powers[None, :] - 1)) @ coef / L
+    amp = 1e-3 * scale  # tip velocity amplitude, m/s: a linear (0.1 mm) oscillation
+    v[:, 2] += amp * phi
+    v[:, 4] += -amp * dphi  # section rotation about local y = -dw/dx (section axes = global here)
+    t_end = (n_half_periods + 0.6) * math.pi / (w_bar * scale)
     _, traj = simulate_trajectory(model, t_end=t_end, dt=dt, newton_tol=1e-10, initial_state=(q0, v.ravel()))
-    z_tip = np.array([q.x[-1, 2] for q in traj.q])
-    return crossing_frequency(traj.time, z_tip), w_rest
+    weights = system.mass.diagonal()[2::6]  # translational mass of each node (consistent-mass diagonal)
+    modal = np.array([np.sum(weights * phi * q.x[:, 2]) for q in traj.q])
+    return crossing_frequency(traj.time, modal), w_rest
 
 
 @case("nonlinear3d-rotating-beam-flapwise")
@@ -187,17 +200,18 @@ def rotating_beam_case() -> list[Check]:
     w, w_rest = rotating_cantilever_frequency(3.0, n_elements=n_el, dt=dt)
     scale = math.sqrt(50.0)
     w_ref = ritz_flapwise_frequency(3.0) * scale
-    # mesh: the measured O(h^2) error of the first frequency with 10 elements is +1.3e-3 at rest
-    # (docs/_drafts/nonlinear3d.md) and -1.9e-3 spinning (convergence fit); time step: period
-    # error ~ (w h)^2/12 = 6e-4; crossings, higher modes: < 3e-4 -> tolerance 5e-3
+    # measured (benchmarks/nonlinear3d.py --rotating): mesh error +2.0e-4 with 10 elements
+    # (O(h^2): +1.1e-3, +2.0e-4, +2.5e-5 for 5, 10, 20), step error ~ -5e-4 at 2.5 ms
+    # (-3.2e-4 at 2 ms, -1.2e-3 at 4 ms) -> |error| <= 7e-4; tolerance 2e-3
     checks.append(Check(case="nonlinear3d-rotating-beam-flapwise", quantity="spinning flapwise w [rad/s], Omega_bar=3",
-                        computed=w, reference=w_ref, tolerance=5e-3))
+                        computed=w, reference=w_ref, tolerance=2e-3))
     # the stiffening coefficient itself, (w^2 - w0^2)/Omega^2, against the Ritz value at Omega_bar=3:
-    # same errors, amplified by w^2/(w^2 - w0^2) = 2.2 -> 1.2e-2
+    # w0 (at rest, 10 elements) is +1.1e-3 high, w ~ -3e-4: dk/k = (2 w^2 dw/w - 2 w0^2 dw0/w0)
+    # / (w^2 - w0^2) ~ -4e-3 -> tolerance 1e-2
     k_fe = (w**2 - w_rest**2) / (3.0 * scale) ** 2
     k_ref = (ritz_flapwise_frequency(3.0) ** 2 - w0**2) / 9.0
     checks.append(Check(case="nonlinear3d-rotating-beam-flapwise", quantity="stiffening coefficient at Omega_bar=3",
-                        computed=k_fe, reference=k_ref, tolerance=1.2e-2))
+                        computed=k_fe, reference=k_ref, tolerance=1e-2))
     return checks
 
 
