@@ -11,7 +11,8 @@ from flexdyn.studies.assumed_modes import FlexibleLink, clamped_free_modes, moda
 from flexdyn.validation.registry import all_cases
 
 NONLINEAR_CASES = ["nonlinear-pendulum", "nonlinear-cantilever-large-deflection", "nonlinear-energy",
-                   "pre-analysis-fe-vs-analytical", "spin-up-stiffening", "nonlinear-3d-rotating-beam"]
+                   "pre-analysis-fe-vs-analytical", "spin-up-stiffening", "nonlinear-3d-rotating-beam",
+                   "nonlinear-mechanism-rigid-torque"]
 
 
 @pytest.mark.parametrize("name", NONLINEAR_CASES)

@@ -286,3 +286,32 @@ def rotating_beam_3d() -> list[Check]:
         Check(case="nonlinear-3d-rotating-beam", quantity="Southwell coefficient (omega^2 - omega_0^2)/Omega^2",
               computed=(w**2 - w0**2) / 16.0, reference=(w_ref**2 - w0**2) / 16.0, tolerance=0.033),
     ]
+
+
+@case("nonlinear-mechanism-rigid-torque")
+def mechanism_rigid_torque() -> list[Check]:
+    """examples/fourbar.toml on the nonlinear engine (`--method nonlinear`) vs the rigid method."""
+    import argparse
+    from pathlib import Path
+
+    from flexdyn.model.mechanism_loader import load_mechanism
+    from flexdyn.nonlinear import method
+    from flexdyn.rigid.simulate import simulate_rigid
+
+    path = Path(__file__).resolve().parents[3] / "examples" / "fourbar.toml"
+    mech = load_mechanism(path)
+    case_ = mech.case(None)
+    res = method.run(mech, case_, argparse.Namespace(nl_substeps=5, rho_inf=0.9, nl_initial_state="quasi-static"))
+    rigid = simulate_rigid(mech, case_.name)
+    peak = float(np.abs(rigid["joint_torque:A"]).max())
+    return [
+        # started in quasi-static equilibrium, the flexible linkage needs the rigid inverse-dynamics
+        # torque plus the inertia of micrometre vibrations of the steel coupler (~1e-3 of the
+        # torque: mass 1.3 kg, amplitude 5e-6 m, first mode ~300 Hz) -> 2 % of the peak torque
+        Check(case="nonlinear-mechanism-rigid-torque", quantity="max |tau_nl - tau_rigid| / peak (crank A)",
+              computed=float(np.abs(res["joint_torque:A"] - rigid["joint_torque:A"]).max()) / peak, reference=0.0,
+              tolerance=0.02, scale=1.0),
+        # the coupler point leaves the rigid path by micrometres only: |deviation| / 1 mm
+        Check(case="nonlinear-mechanism-rigid-torque", quantity="max |deviation of P| / 1 mm",
+              computed=float(np.abs(res["deviation:P"]).max()) / 1e-3, reference=0.0, tolerance=0.05, scale=1.0),
+    ]
