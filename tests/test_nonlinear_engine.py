@@ -190,3 +190,44 @@ def test_signals_derivatives_match_finite_differences():
             assert abs((d1p - d1m) / (2 * h) - d2) < 1e-5 * max(1.0, abs(d2))
     s = SpinUp()
     assert abs(s(15.0)[0] - 45.0) < 1e-12 and abs(s(20.0)[0] - 75.0) < 1e-12
+
+
+@pytest.mark.parametrize("beta, alpha", [(0.01, 0.0), (0.0, 0.2)])
+def test_rayleigh_damping_gives_the_modal_damping_ratio(beta, alpha):
+    # released from its static deflection, a cantilever vibrates in its first mode (omega_1);
+    # Rayleigh damping gives zeta = beta omega/2 + alpha/(2 omega). rho_inf = 1 (no numerical
+    # damping); the logarithmic decrement over 4 sampled periods (h = T/200: peak sampling
+    # error ~ (pi/200)^2 ~ 2.5e-4, higher-mode contamination ~1 %) -> tolerance 3 %
+    import math
+
+    import scipy.linalg as sl
+
+    from flexdyn.nonlinear.integrator import simulate_problem
+    from flexdyn.nonlinear.system2d import System2D
+
+    def model(load: float, b: float = 0.0, a: float = 0.0) -> FlexibleSystem:
+        props = BeamProperties(EA=1e6, GAy=1e6, EIz=1.0, rhoA=1.0, rhoIz=1e-6)
+        loads = (PointLoad(name="P", at=Anchor(body="b", end="end"), force=(0.0, -load)),) if load else ()
+        return FlexibleSystem(name="c", dim=2, rayleigh_beta=b, rayleigh_alpha=a, loads=loads,
+                              beams=(Beam(name="b", start=(0, 0), end=(1, 0), n_elements=8, properties=props),),
+                              joints=(Joint(name="root", kind="clamp", b=Anchor(body="b", end="start")),))
+
+    _, q = solve_static(model(1e-3), n_increments=1)
+    system = System2D(model(0.0, beta, alpha))
+    system.node_X0 = np.column_stack((q[0::3], q[1::3]))  # start from the deflected shape
+    system.node_theta0 = q[2::3].copy()
+    K = system.internal_force(q, None, tangent=True)[1]
+    omega = float(np.sqrt(sl.eigh(K, system.mass_free, eigvals_only=True))[0])
+    T = 2 * math.pi / omega
+    traj = simulate_problem(system, t_end=6 * T, dt=T / 200, rho_inf=1.0)
+    y = np.asarray(traj.q)[:, -2]
+    t = traj.time
+    peaks: list[int] = []
+    for i in range(1, len(y) - 1):
+        if y[i] < y[i - 1] and y[i] <= y[i + 1] and y[i] < 0.3 * y.min() and (not peaks or t[i] - t[peaks[-1]] > 0.8 * T):
+            peaks.append(i)
+    amps = -y[peaks]
+    zeta = math.log(amps[0] / amps[-1]) / (len(amps) - 1) / (2 * math.pi)
+    expected = beta * omega / 2 + alpha / (2 * omega)
+    assert len(amps) >= 5
+    assert abs(zeta - expected) < 0.03 * expected
