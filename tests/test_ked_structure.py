@@ -298,3 +298,18 @@ def test_cli_run_method_ked(tmp_path: Path) -> None:
     assert summary["method"] == "ked" and summary["meta"]["flexible_cylinders"] == ["lift"]
     header = (out / "signals.csv").read_text().splitlines()[0]
     assert "deviation:T_y [m]" in header and "frequency:1 [Hz]" in header
+
+
+def test_cli_modes_along_motion(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import csv
+
+    from flexdyn.cli.main import main
+
+    out = tmp_path / "modes"
+    model = str(EXAMPLES / "hydraulic_boom.toml")
+    assert main(["modes", model, "--case", "lifting", "--along-motion", "--samples", "6", "--n", "2", "--out", str(out)]) == 0
+    rows = list(csv.reader((out / "frequencies_along_motion.csv").open()))
+    assert rows[0][-2:] == ["f1 [Hz]", "f2 [Hz]"] and len(rows) == 7
+    assert (out / "frequencies_along_motion.png").stat().st_size > 0
+    assert main(["modes", model, "--case", "holding", "--flexible", "cylinders", "--n", "1"]) == 0
+    assert "mode  1" in capsys.readouterr().out
