@@ -37,9 +37,9 @@ REPORT_TIMES = ("2.5", "5", "7.5", "10", "12.5", "15")
 class Resolution:
     """FE elements and step (s); assumed modes."""
 
-    n_elements: int = 10
-    dt: float = 0.02
-    n_modes: int = 4
+    n_elements: int = 20  # with dt = 5 ms: min deflection within 5e-5 of 40 elements / 2.5 ms
+    dt: float = 0.005
+    n_modes: int = 5
 
 
 FULL = Resolution()
