@@ -161,7 +161,7 @@ def generic_summary(result: SimulationResult) -> dict[str, Any]:
         xyz = np.asarray(result[f"point:{name}"])
         out["points_m"][name] = {"start": xyz[0].tolist(), "end": xyz[-1].tolist(), "range": np.ptp(xyz, axis=0).tolist()}
     for name in result.names("joint_angle"):
-        entry = {"angle_range_rad": [float(np.min(result[f"joint_angle:{name}"])), float(np.max(result[f"joint_angle:{name}"]))]}
+        entry: dict[str, Any] = {"angle_range_rad": [float(np.min(result[f"joint_angle:{name}"])), float(np.max(result[f"joint_angle:{name}"]))]}
         if f"joint_torque:{name}" in result.signals:
             entry["max_abs_torque_Nm"] = float(np.max(np.abs(result[f"joint_torque:{name}"])))
         out["joints"][name] = entry
