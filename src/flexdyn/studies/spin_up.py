@@ -145,7 +145,7 @@ def run_study(out_dir: Path, *, quick: bool = False) -> dict[str, Any]:
         ax = fig.axes[0]
         ax.set_ylim(-1.5, 1.5)
         ax.axvline(RAMP_TIME, color="0.5", linewidth=0.8)
-        ax.annotate("linear model diverges (|w| reaches {:.1e} m)".format(summary["linear_without_stiffening"]["max_abs_tip_transverse_m"]),
+        ax.annotate("linear model diverges (stopped at |w| = {:.1e} m)".format(summary["linear_without_stiffening"]["max_abs_tip_transverse_m"]),
                     xy=(0.40, 0.04), xycoords="axes fraction", fontsize=9)
         save(fig, work / "tip_transverse.png")
         atomic_write_csv(work / "tip_transverse.csv",
