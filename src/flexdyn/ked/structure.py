@@ -199,7 +199,6 @@ class InstantaneousStructure:
     gravity: FloatArray
     # named points -> attachment of their first carrier (or -1 on the ground)
     point_att: dict[str, int] = field(default_factory=dict)
-    _el_flat: tuple[IntArray, IntArray] = field(default=(np.zeros(0, np.int64), np.zeros(0, np.int64)))
     _el_dofs: IntArray = field(default_factory=lambda: np.zeros((0, 6), np.int64))
     _member_blocks: list[tuple[int, int, int, FloatArray, FloatArray]] = field(default_factory=list)
     _member_nodes: dict[int, IntArray] = field(default_factory=dict)
@@ -689,11 +688,6 @@ def _axial_rows_batch(
     return B, np.concatenate([host[base], host[rod]], axis=1), length
 
 
-def _scatter(row: FloatArray, host: IntArray, values: FloatArray) -> None:
-    ok = host >= 0
-    np.add.at(row, host[ok], values[ok])
-
-
 def _add_blocks(A: FloatArray, hosts: IntArray, blocks: FloatArray, ok: NDArray[np.bool_]) -> None:
     """``A[h_i, h_j] += block[i, j]`` over the valid host DOFs of each block."""
     k, m = hosts.shape
@@ -880,8 +874,6 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
     el = np.asarray(el_nodes, dtype=np.int64).reshape(-1, 2)
     nd = np.asarray(node_dof, dtype=np.int64)
     el_dofs = np.concatenate([nd[el[:, 0], None] + np.arange(3), nd[el[:, 1], None] + np.arange(3)], axis=1) if len(el) else np.zeros((0, 6), np.int64)
-    rows = np.repeat(el_dofs[:, :, None], 6, axis=2).ravel()
-    cols = np.repeat(el_dofs[:, None, :], 6, axis=1).ravel()
 
     def ints(x: list[int]) -> IntArray:
         return np.asarray(x, dtype=np.int64)
@@ -937,7 +929,6 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
         gravity=np.asarray(case.gravity, dtype=float),
         point_att=point_att,
     )
-    structure._el_flat = (rows, cols)
     structure._el_dofs = el_dofs
     # member matrices in the body frame (assembly-pose orientation), assembled once
     for i, own in member_node_list.items():
