@@ -75,14 +75,16 @@ DEFAULT_SEGMENTS = 40
 
 
 def default_segments(duration: float, n_grid: int) -> int:
-    """Default segment count: 40, or the rigid grid's number of intervals if fewer.
+    """Default segment count: 40, but at most half the rigid grid's intervals (so that every
+    segment has a grid sample at its middle for the held matrices).
 
-    With the quasi-static split the matrices may be held over long segments: on the forging
-    lift (tau = 20 s) the maximum dynamic tong deviation changes by 3 % from 10 to 400 segments
-    and by < 0.5 % from 40 to 400, while the plain recursion still errs by 1 mm (8x) at 100
-    (docs/_drafts/ked.md). ``duration`` (s) is accepted for future rules."""
+    Measured on the forging lift (tau = 20 s, all flexible, undamped; docs/_drafts/ked.md): the
+    maximum dynamic tong deviation is within 1 % of a 4x finer reference from 20 segments on;
+    the whole time history (the ringing started by the drive's acceleration step keeps its
+    phase over 55 periods) within 6 % with 40, 3 % with 100 and 0.5 % with 200 segments.
+    ``duration`` (s) is accepted for future rules."""
     del duration
-    return max(1, min(n_grid - 1, DEFAULT_SEGMENTS))
+    return max(1, min((n_grid - 1) // 2, DEFAULT_SEGMENTS))
 
 
 def _batch_solve(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
