@@ -154,3 +154,46 @@ def test_chain_builder_reports_gaps_and_lengths() -> None:
         build_chain(name="gap", links=links, joints=[ChainJoint(name="j1"), ChainJoint(name="j2")])
     with pytest.raises(ModelError, match="2 links but 1 joints"):
         build_chain(name="count", links=links, joints=[ChainJoint(name="j1")])
+
+
+def test_forces_at_tiny_relative_rotations_match_the_energy_gradient() -> None:
+    # relative rotations from 1e-12 to 1e-2 rad: the branch-free coefficients must stay exact
+    n = 12
+    x1 = RNG.normal(size=(n, 3))
+    x2 = x1 + RNG.normal(size=(n, 3))
+    R1 = exp_so3(_random_vectors(n, 3.0))
+    R2 = R1 @ exp_so3(RNG.normal(size=(n, 3)) * np.logspace(-12, -2, n)[:, None])
+    L0, CG, CK = np.ones(n), np.ones((n, 3)), np.ones((n, 3))
+    f = beam3d.internal_forces(x1, x2, R1, R2, L0, CG, CK)
+    h = 1e-5
+    for k in (3, 4, 5, 9, 10, 11):
+        up = beam3d.strain_energy(*beam3d.perturb_nodes(x1, x2, R1, R2, k, h), L0, CG, CK)
+        um = beam3d.strain_energy(*beam3d.perturb_nodes(x1, x2, R1, R2, k, -h), L0, CG, CK)
+        # central difference with h = 1e-5: truncation h^2 |U'''| ~ 1e-10
+        assert np.abs(f[:, k] - (up - um) / (2 * h)).max() < 1e-9
+
+
+def test_end_forces_give_the_exact_static_moment_line() -> None:
+    from flexdyn.nonlinear.model import BeamProperties, PointLoad
+    from flexdyn.nonlinear.spatial.simulate3d import static_equilibrium
+    from flexdyn.nonlinear.spatial.system3d import interpolate_stations
+
+    props = BeamProperties(EA=1e8, GAy=1e8, GAz=1e8, EIz=1e4, EIy=5e3, GJ=4e3, rhoA=1.0, rhoIz=1e-5, rhoIy=1e-5,
+                           rhoJ=2e-5)
+    P, L = 10.0, 2.0
+    model = FlexibleSystem(
+        name="tip-loaded", dim=3,
+        beams=(Beam(name="b", start=(0, 0, 0), end=(L, 0, 0), n_elements=3, properties=props),),
+        joints=(Joint(name="root", kind="clamp", b=Anchor(body="b", end="start")),),
+        loads=(PointLoad(name="P", at=Anchor(body="b", end="end"), force=(0.0, 0.0, -P)),),
+    )
+    sys_ = System3D(model)
+    q, _ = static_equilibrium(sys_)
+    mid, ends = sys_.section_force_history([q], np.zeros((1, sys_.n_tan)))
+    st, vals = sys_.beam_stations("b", mid, ends)
+    s = np.array([0.0, 0.5, 1.0, 1.7, 2.0])
+    My = interpolate_stations(st, vals, s)[0, :, 4]
+    # small deflection (P L^3 / 3 EI = 5e-3 m): M_y(s) = +P (L - s) about local y (= global y
+    # here; tension on the top, z > 0), exact at the nodes and linear between them; the
+    # deflection shortens the lever arm by ~(w/L)^2 ~ 1e-5 relative
+    assert np.allclose(My, P * (L - s), rtol=1e-4, atol=1e-9)

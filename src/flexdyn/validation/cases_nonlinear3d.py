@@ -33,8 +33,14 @@ from flexdyn.nonlinear.model import (
 )
 from flexdyn.nonlinear.signals import FunctionSignal, Sine
 from flexdyn.nonlinear.spatial.rotations import rotation_about
-from flexdyn.nonlinear.spatial.simulate3d import natural_frequencies, simulate, simulate_trajectory
-from flexdyn.nonlinear.spatial.system3d import System3D
+from flexdyn.fem.stress import section_stresses
+from flexdyn.nonlinear.spatial.simulate3d import (
+    natural_frequencies,
+    result_from_trajectory,
+    simulate,
+    simulate_trajectory,
+)
+from flexdyn.nonlinear.spatial.system3d import System3D, interpolate_stations
 from flexdyn.validation.registry import Check, case
 
 FloatArray = NDArray[np.float64]
@@ -249,11 +255,18 @@ def in_plane_vs_2d() -> list[Check]:
     m2, m3 = single_link_models(6)
     dt, t_end = 5e-4, 0.15
     r2 = simulate_2d(m2, t_end=t_end, dt=dt, rho_inf=0.9)
-    r3 = simulate(m3, t_end=t_end, dt=dt, rho_inf=0.9)
+    system, traj = simulate_trajectory(m3, t_end=t_end, dt=dt, rho_inf=0.9)
+    r3 = result_from_trajectory(m3, system, traj)
     th2, th3 = r2["joint_angle:hub"], r3["joint_angle:hub"]
     tip_err = float(np.abs(r3["point:tip"][:, :2] - r2["point:tip"]).max())
     vm2 = r2["stress_vm:x0p33"]
-    vm3 = r3["stress_vm:x0p33"]
+    # like for like: the 2D engine interpolates the element-midpoint resultants (the 3D result's
+    # own probe uses the element end forces at the nodes, which differs by O(h^2))
+    mid, _ = system.section_force_history(traj.q, traj.v)
+    mids = np.cumsum(system.L0) - 0.5 * system.L0
+    sf = interpolate_stations(mids, mid, np.array([0.33]))[:, 0, :]
+    assert m3.beams[0].section is not None
+    vm3 = section_stresses(m3.beams[0].section, sf).max_von_mises
     checks = [
         # same element family (linear, midpoint strains) and the same integrator coefficients: the
         # only modelling difference is the rotary inertia of the sections (consistent in 2D,

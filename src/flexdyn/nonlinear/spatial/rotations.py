@@ -90,16 +90,15 @@ def _rodrigues(p: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray) -> Fl
 def exp_so3(phi: ArrayLike) -> FloatArray:
     """Rotation matrices ``exp(hat(phi))`` (Rodrigues); phi in rad, (..., 3) -> (..., 3, 3).
 
-    Written as ``cos(t) I + (sin t / t) hat(phi) + ((1 - cos t)/t^2) phi phi^T``. No small-angle
-    branch is needed: the coefficients' round-off (absolute eps / t^2 at small t) multiplies
-    terms of size t^2, so the matrix is exact to a few eps at every angle (t is floored at
-    1e-30 rad, where the terms it multiplies vanish); t = 0 gives I.
+    Written as ``cos(t) I + (sin t / t) hat(phi) + (2 sin^2(t/2)/t^2) phi phi^T``: no
+    cancellation, so no small-angle branch is needed (t is floored at 1e-30 rad, where the terms
+    it multiplies vanish); t = 0 gives I.
     """
     p = np.asarray(phi, dtype=float)
     t2 = np.einsum("...i,...i->...", p, p)
     t = np.maximum(np.sqrt(t2), 1e-30)
-    sn, cs = np.sin(t), np.cos(t)
-    return _rodrigues(p, sn / t, (1.0 - cs) / (t * t), cs)
+    sq = np.sin(0.5 * t)
+    return _rodrigues(p, np.sin(t) / t, 2.0 * sq * sq / (t * t), np.cos(t))
 
 
 def log_so3(R: ArrayLike) -> FloatArray:
@@ -188,13 +187,15 @@ def half_angle_coefficients(psi: FloatArray) -> tuple[FloatArray, ...]:
     b (psi/2)(psi/2)^T`` (``a = sin h/h``, ``b = (1 - cos h)/h^2``, ``c = cos h``),
     ``Jl(psi/2) g = g + b (psi/2) x g + k (psi/2) x ((psi/2) x g)`` (``k = (h - sin h)/h^3``)
     and ``Jr_inv(psi) g = g + psi x g / 2 + d psi x (psi x g)`` with
-    ``d = 1/t^2 - cot(t/2)/(2 t)``, ``t = |psi|``. Branch-free: see `exp_so3` for the round-off.
+    ``d = 1/t^2 - cot(t/2)/(2 t)``, ``t = |psi|``. Branch-free: ``a`` and ``b`` (which multiply
+    terms linear in psi) are free of cancellation; the cancellation in ``k`` and ``d`` (absolute
+    error ~eps/t^2) multiplies terms of size t^2.
     """
     t = np.maximum(np.sqrt(np.einsum("...i,...i->...", psi, psi)), 1e-30)
     h = 0.5 * t
-    sh, ch = np.sin(h), np.cos(h)
+    sh, ch, sq = np.sin(h), np.cos(h), np.sin(0.5 * h)
     a = sh / h
-    b = (1.0 - ch) / (h * h)
+    b = 2.0 * sq * sq / (h * h)  # (1 - cos h)/h^2 without cancellation: it also multiplies hat()
     k = (h - sh) / (h * h * h)
     d = 1.0 / (t * t) - ch / (sh * 2.0 * t)
     return a, b, ch, k, d

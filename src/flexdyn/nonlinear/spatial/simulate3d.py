@@ -212,38 +212,34 @@ def result_from_trajectory(
     for o in model.outputs:
         signals[f"point:{o.name}"], units[f"point:{o.name}"] = system.anchor_positions(qs, o.at), "m"
     if model.beams:
-        sf_hist = system.section_force_history(qs, traj.v)
+        mid, ends = system.section_force_history(qs, traj.v)
+        stations_of = {b.name: system.beam_stations(b.name, mid, ends) for b in model.beams}
         for p in model.probes:
             beam = model.beam(p.beam)
-            sl = system.beam_elements[p.beam]
-            le = system.L0[sl]
-            mid = np.cumsum(le) - 0.5 * le
-            sf = np.array([interpolate_stations(mid, sf_hist[i, sl], np.array([p.s]))[0] for i in range(len(qs))])
+            st, vals = stations_of[p.beam]
+            sf = interpolate_stations(st, vals, np.array([p.s]))[:, 0, :]
             signals[f"section_force:{p.name}"], units[f"section_force:{p.name}"] = sf, "N, N m"
             if beam.section is not None and beam.section.points:
-                st = section_stresses(beam.section, sf)
-                signals[f"stress_vm:{p.name}"] = st.max_von_mises
-                signals[f"stress_normal_max:{p.name}"] = np.abs(st.sigma).max(axis=-1)
+                stress = section_stresses(beam.section, sf)
+                signals[f"stress_vm:{p.name}"] = stress.max_von_mises
+                signals[f"stress_normal_max:{p.name}"] = np.abs(stress.sigma).max(axis=-1)
                 units[f"stress_vm:{p.name}"] = units[f"stress_normal_max:{p.name}"] = "Pa"
         for beam in model.beams:
-            sl = system.beam_elements[beam.name]
-            le = system.L0[sl]
-            mid = np.cumsum(le) - 0.5 * le
-            nodes_s = np.concatenate(([0.0], np.cumsum(le)))
-            extra = tuple(stations.get(beam.name, ())) if stations else ()
-            s_all = np.unique(np.concatenate((mid, nodes_s, np.asarray(extra, dtype=float))))
-            sf = np.array([interpolate_stations(mid, sf_hist[i, sl], s_all) for i in range(len(qs))])
-            for s in extra:
-                k = int(np.argmin(np.abs(s_all - s)))
-                signals[f"section_force:{beam.name}@{s:g}"] = sf[:, k, :]
+            st, vals = stations_of[beam.name]
+            extra = np.asarray(tuple(stations.get(beam.name, ())) if stations else (), dtype=float)
+            extra_sf = interpolate_stations(st, vals, extra) if extra.size else np.zeros((len(qs), 0, 6))
+            for k, s in enumerate(extra):
+                signals[f"section_force:{beam.name}@{s:g}"] = extra_sf[:, k, :]
                 units[f"section_force:{beam.name}@{s:g}"] = "N, N m"
             if beam.section is None or not beam.section.points:
                 continue
-            vm = section_stresses(beam.section, sf).max_von_mises  # (n_t, n_s)
+            vm = section_stresses(beam.section, vals).max_von_mises  # (n_t, n_stations)
             signals[f"stress_vm_max:{beam.name}"], units[f"stress_vm_max:{beam.name}"] = vm.max(axis=1), "Pa"
-            for s in extra:
-                k = int(np.argmin(np.abs(s_all - s)))
-                signals[f"stress_vm:{beam.name}@{s:g}"], units[f"stress_vm:{beam.name}@{s:g}"] = vm[:, k], "Pa"
+            if extra.size:
+                vm_extra = section_stresses(beam.section, extra_sf).max_von_mises
+                for k, s in enumerate(extra):
+                    signals[f"stress_vm:{beam.name}@{s:g}"] = vm_extra[:, k]
+                    units[f"stress_vm:{beam.name}@{s:g}"] = "Pa"
     signals["energy:kinetic"] = np.array([system.kinetic_energy(v) for v in traj.v])
     signals["energy:strain"] = np.array([system.strain_energy(q) for q in qs])
     signals["energy:gravity"] = np.array([system.gravity_potential(q) for q in qs])

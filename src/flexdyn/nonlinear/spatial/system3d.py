@@ -225,10 +225,8 @@ class System3D:
             if na is None:
                 return None
             Ra0 = self.R0[na]
-            pa = self.x0[na] + Ra0 @ da_anchor
-            if np.linalg.norm(pa - p) > 1e-9 * self.length_scale:
-                # the anchors do not coincide: a rigid offset on a carries the joint point
-                pass
+            # the joint sits at b's anchor; if a's anchor is elsewhere, a rigid offset on a's
+            # node carries the joint point (da_anchor is then not used)
             da = Ra0.T @ (p - self.x0[na])
         Rb0 = self.R0[nb]
         n = np.asarray(j.axis, dtype=float)
@@ -467,28 +465,63 @@ class System3D:
             out[i] = -lams[i, jc.row + k] * float(Jb[k, 3:6] @ jc.n_b)
         return out
 
-    def station_section_forces(self, q: Configuration, v: FloatArray | None, beam: str, s: FloatArray) -> FloatArray:
-        """Section forces (len(s), 6) at arc lengths ``s`` (m) of ``beam``: linear between element
-        midpoints, extrapolated linearly over the end half-elements."""
+    def section_force_history(self, qs: list[Configuration], vs: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Section forces over a trajectory, all time steps in one vectorised pass.
+
+        Returns ``(mid, ends)``: ``mid`` (n_t, n_el, 6) the element-midpoint resultants
+        ``[N, Vy, Vz, T, My, Mz]`` (the element's exact constant strains), ``ends`` (n_t, n_el,
+        2, 6) the resultants at the two element ends from the element's nodal forces (end 1:
+        ``-[R1^T f_x1, m_1]``, end 2: ``[R2^T f_x2, m_2]``, each in its node's section frame),
+        which carry the linear moment variation along the element (shear x length).
+        """
+        n_t, n_el = len(qs), len(self.L0)
+        if n_el == 0:
+            return np.zeros((n_t, 0, 6)), np.zeros((n_t, 0, 2, 6))
+        x = np.stack([q.x for q in qs])
+        R = np.stack([q.R for q in qs])
+        c = self.conn
+        x1, x2 = x[:, c[:, 0]].reshape(-1, 3), x[:, c[:, 1]].reshape(-1, 3)
+        R1, R2 = R[:, c[:, 0]].reshape(-1, 3, 3), R[:, c[:, 1]].reshape(-1, 3, 3)
+        L0 = np.tile(self.L0, n_t)
+        kin = beam3d.element_kinematics(x1, x2, R1, R2, L0)
+        CG, CK = np.tile(self.CG, (n_t, 1)), np.tile(self.CK, (n_t, 1))
+        n_res, m_res = CG * kin.Gamma, CK * kin.kappa
+        beta = self.model.rayleigh_beta
+        if beta > 0:
+            rates = [self.strain_rates(q, vs[i]) for i, q in enumerate(qs)]
+            n_res = n_res + beta * CG * np.concatenate([r[0] for r in rates])
+            m_res = m_res + beta * CK * np.concatenate([r[1] for r in rates])
+        f = beam3d.forces_from_resultants(kin, n_res, m_res)
+        ends = np.empty((n_t * n_el, 2, 6))
+        ends[:, 0, :3] = -np.einsum("nji,nj->ni", R1, f[:, 0:3])
+        ends[:, 0, 3:] = -f[:, 3:6]
+        ends[:, 1, :3] = np.einsum("nji,nj->ni", R2, f[:, 6:9])
+        ends[:, 1, 3:] = f[:, 9:12]
+        mid = np.concatenate((n_res, m_res), axis=1)
+        return mid.reshape(n_t, n_el, 6), ends.reshape(n_t, n_el, 2, 6)
+
+    def beam_stations(self, beam: str, mid: FloatArray, ends: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Arc lengths (m) of a beam's nodes and element midpoints, and the section forces there
+        (n_t, n_s, 6): element ends averaged at interior nodes, midpoint resultants between."""
         sl = self.beam_elements[beam]
-        sf = self.element_section_forces_at(q, v)[sl]
         le = self.L0[sl]
-        mid = np.cumsum(le) - 0.5 * le
-        return interpolate_stations(mid, sf, np.asarray(s, dtype=float))
-
-    def section_force_history(self, qs: list[Configuration], vs: FloatArray) -> FloatArray:
-        """Midpoint section forces (n_t, n_el, 6) over a trajectory."""
-        return np.array([self.element_section_forces_at(q, vs[i]) for i, q in enumerate(qs)])
-
-
-def interpolate_stations(mid: FloatArray, values: FloatArray, s: FloatArray) -> FloatArray:
-    """Piecewise-linear interpolation of midpoint values (n_el, k) to stations ``s``; beyond the
-    first and last midpoints the end segments are extended (one element: constant)."""
-    n = len(mid)
-    if n == 1:
-        return np.repeat(values[:1], len(s), axis=0)
-    i = np.clip(np.searchsorted(mid, s) - 1, 0, n - 2)
-    w = (s - mid[i]) / (mid[i + 1] - mid[i])
-    return np.asarray(values[i] * (1 - w)[:, None] + values[i + 1] * w[:, None])
+        n = len(le)
+        nodes = np.concatenate(([0.0], np.cumsum(le)))
+        s = np.empty(2 * n + 1)
+        s[0::2] = nodes
+        s[1::2] = nodes[:-1] + 0.5 * le
+        e = ends[:, sl]
+        vals = np.empty((mid.shape[0], 2 * n + 1, 6))
+        vals[:, 1::2] = mid[:, sl]
+        vals[:, 0] = e[:, 0, 0]
+        vals[:, -1] = e[:, -1, 1]
+        if n > 1:
+            vals[:, 2:-1:2] = 0.5 * (e[:, :-1, 1] + e[:, 1:, 0])
+        return s, vals
 
 
+def interpolate_stations(stations: FloatArray, values: FloatArray, s: FloatArray) -> FloatArray:
+    """Piecewise-linear interpolation of station values (..., n_st, k) to arc lengths ``s`` (m)."""
+    i = np.clip(np.searchsorted(stations, s, side="right") - 1, 0, len(stations) - 2)
+    w = (s - stations[i]) / (stations[i + 1] - stations[i])
+    return np.asarray(values[..., i, :] * (1 - w)[:, None] + values[..., i + 1, :] * w[:, None])
