@@ -265,13 +265,38 @@ def end_forces(
         (tension positive, resultants on the +x face of a cut).
     """
     L, c, s = direction_cosines(xy1, xy2)
-    T = transformation(c, s)
-    u = np.atleast_2d(np.asarray(u_global, dtype=float))
-    k = local_stiffness(E, A, I, L)
-    f = np.einsum("eij,ejk,ek->ei", k, T, u)
-    out = f.copy()
-    out[:, :3] *= -1.0
-    return out
+    return end_forces_from_stiffness(local_stiffness(E, A, I, L), c, s, u_global)
+
+
+def end_forces_from_stiffness(k_local: ArrayLike, c: ArrayLike, s: ArrayLike, u_global: ArrayLike) -> FloatArray:
+    """`end_forces` with the local stiffness given: for elements whose length does not change
+    (members moving rigidly in a KED run), many instants share one stiffness.
+
+    Parameters
+    ----------
+    k_local
+        Local stiffness, (n_el, 6, 6).
+    c, s
+        Direction cosines, (..., n_el): any leading axes (e.g. time) broadcast.
+    u_global
+        Element displacements in global axes, (..., n_el, 6).
+
+    Returns
+    -------
+    ndarray, (..., n_el, 6)
+        ``[N1 V1 M1 N2 V2 M2]``, the sign convention of `end_forces`.
+    """
+    u = np.asarray(u_global, dtype=float)
+    c = np.asarray(c, dtype=float)
+    s = np.asarray(s, dtype=float)
+    local = np.empty(np.broadcast_shapes(u.shape, c.shape + (6,)))
+    for j in (0, 3):  # rotate each node's (u, v) into the element axes: R = [[c, s], [-s, c]]
+        local[..., j] = c * u[..., j] + s * u[..., j + 1]
+        local[..., j + 1] = -s * u[..., j] + c * u[..., j + 1]
+        local[..., j + 2] = u[..., j + 2]
+    out = np.einsum("eij,...ej->...ei", np.asarray(k_local, dtype=float), local)
+    out[..., :3] *= -1.0
+    return np.asarray(out)
 
 
 def geometric_stiffness(N: ArrayLike, L: ArrayLike) -> FloatArray:

@@ -51,7 +51,7 @@ import scipy.linalg as sla
 from numpy.typing import NDArray
 
 from flexdyn.errors import ModelError, SolverError
-from flexdyn.fem.frame2d import element_matrices, end_forces
+from flexdyn.fem.frame2d import element_matrices, end_forces_from_stiffness, local_stiffness
 from flexdyn.model.mechanism import BeamMember, Cylinder, LoadCase, Mechanism
 from flexdyn.model.sections import Section
 
@@ -960,7 +960,8 @@ def element_section_forces(structure: InstantaneousStructure, q: FloatArray, z: 
     xy = s.positions_along(q, s.node_body, s.node_local)  # (n_t, n_nodes, 2)
     xy1, xy2 = xy[:, s.el_nodes[:, 0]], xy[:, s.el_nodes[:, 1]]
     u = z[:, s._el_dofs]  # (n_t, n_el, 6)
-    f = end_forces(
-        xy1.reshape(-1, 2), xy2.reshape(-1, 2), np.tile(s.el_E, n_t), np.tile(s.el_A, n_t), np.tile(s.el_I, n_t), u.reshape(-1, 6)
-    )
-    return f.reshape(n_t, n_el, 6)
+    # the members move rigidly, so every element keeps its length: one stiffness for all instants
+    d = xy2 - xy1
+    length = np.linalg.norm(d, axis=2)
+    k_local = local_stiffness(s.el_E, s.el_A, s.el_I, length[0])
+    return end_forces_from_stiffness(k_local, d[..., 0] / length, d[..., 1] / length, u)
