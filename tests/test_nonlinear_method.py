@@ -70,10 +70,25 @@ def test_fourbar_on_the_nonlinear_engine_follows_the_rigid_motion():
     assert res.method == "nonlinear" and res.meta["end_effector"] == "P"
 
 
-def test_sliders_are_reported_not_ignored():
+def test_slider_crank_on_the_nonlinear_engine_balances_drive_work_and_energy():
+    # all-rigid slider-crank (pins, a ground slider, a prescribed crank): the drive torque's work
+    # equals the change of kinetic plus gravity energy (ideal joints). Trapezoidal quadrature of
+    # the power with h = 0.2 ms: error ~ h^2 |P''| T / 12 ~ 1e-6 of the energy change
     from flexdyn.model.mechanism_loader import load_mechanism
     from flexdyn.nonlinear import method
+    from flexdyn.nonlinear.integrator import simulate_problem
 
     mech = load_mechanism(EXAMPLES / "slider_crank.toml")
-    with pytest.raises(ModelError, match="slider joint"):
-        method.run(mech, mech.case(None), _args())
+    case = mech.case(None)
+    _, system, _ = method.convert(mech, case)
+    assert system.sliders, "the guide must become a slider constraint"
+    traj = simulate_problem(system, t0=case.t_start, t_end=0.2, dt=2e-4, rho_inf=0.9)
+    E = np.array([system.kinetic_energy(v) + system.gravity_potential(q) for q, v in zip(traj.q, traj.v)])
+    power = system.drive_torque(traj, "O") * traj.v[:, 2]
+    work = np.concatenate(([0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(traj.time))))
+    assert np.abs((E - E[0]) - work).max() < 1e-4 * np.abs(E - E[0]).max()
+    # the piston stays on its guide (y = 20 mm) and does not rotate
+    n = system.body_node["piston"]
+    q = np.asarray(traj.q)
+    assert np.abs(q[:, 3 * n + 1] - 0.02).max() < 1e-10
+    assert np.abs(q[:, 3 * n + 2] - q[0, 3 * n + 2]).max() < 1e-12

@@ -20,7 +20,8 @@ Conversion of a planar `Mechanism` into a `FlexibleSystem`:
 Signals: those of `flexdyn.nonlinear.simulate` plus ``point:<p>``, ``rigid_point:<p>`` and
 ``deviation:<p>`` (flexible minus rigid) for every named point, ``cylinder_length``,
 ``cylinder_force`` (tension positive) and ``cylinder_pressure`` (loaded chamber) per cylinder,
-``joint_angle`` / ``joint_torque`` per driven pin. Slider joints are not supported (ModelError).
+``joint_angle`` / ``joint_torque`` per driven pin. Slider joints become `SliderConstraint`s
+(prismatic, the guide on the ground or on a rigid body); slider drives are not supported.
 """
 
 from __future__ import annotations
@@ -78,14 +79,11 @@ def convert(mechanism: Any, case: Any) -> tuple[Any, Any, FloatArray]:
     from flexdyn.model.mechanism import RigidBody as MechRigid
     from flexdyn.nonlinear.model import (
         Anchor, Beam, DistanceConstraint, FlexibleSystem, Joint, PointLoad, PointMass, PointOutput, PrescribedAngle,
-        RigidBody,
+        RigidBody, SliderConstraint,
     )
     from flexdyn.nonlinear.system2d import System2D
 
     pc = ProblemCollector(source=mechanism.name)
-    for s in mechanism.sliders:
-        pc.add(f"slider joint '{s.name}': the nonlinear method does not model prismatic joints yet")
-    pc.raise_if_any()
     t0 = case.t_start
     kin = solve_kinematics(mechanism, case.name, times=np.array([t0]))
     q0, qd0, qdd0 = kin.q[0], kin.qd[0], kin.qdd[0]
@@ -187,6 +185,25 @@ def convert(mechanism: Any, case: Any) -> tuple[Any, Any, FloatArray]:
             add_lumped(a, global_point(c.base_body, c.base), c.base_body, c.barrel_mass, 0.0, f"{c.name}:barrel")
         if c.rod_body is not None:
             add_lumped(b, global_point(c.rod_body, c.rod_end), c.rod_body, c.rod_mass, 0.0, f"{c.name}:rod")
+    sliders = []
+    for sj in mechanism.sliders:
+        if sj.name in case.drivers:
+            pc.add(f"slider '{sj.name}': driven sliders are not supported by the nonlinear method")
+        b = anchor(sj.body, sj.point, f"slider '{sj.name}'")
+        a = anchor(sj.other, sj.point, f"slider '{sj.name}'") if sj.other is not None else None
+        if sj.other is not None and a is None:
+            # the guide's body need not carry the point: anchor the guide at that body's centre
+            pc.problems.pop()
+            a = Anchor(body=sj.other) if any(bb.name == sj.other for bb in bodies) else None
+            if a is None:
+                pc.add(f"slider '{sj.name}': guide body '{sj.other}' must be a rigid body for the nonlinear method")
+        if b is not None and (sj.other is None or a is not None):
+            p0 = global_point(sj.body, sj.point)
+            th_other = body_state[sj.other][1] if sj.other is not None else 0.0
+            c, s_ = math.cos(th_other), math.sin(th_other)
+            d = (c * sj.direction[0] - s_ * sj.direction[1], s_ * sj.direction[0] + c * sj.direction[1])
+            sliders.append(SliderConstraint(name=sj.name, b=b, a=a, point=(float(p0[0]), float(p0[1])),
+                                            direction=(float(d[0]), float(d[1]))))
     loads = []
     for pl in mechanism.payloads:
         if pl.name in case.loads:
@@ -207,6 +224,7 @@ def convert(mechanism: Any, case: Any) -> tuple[Any, Any, FloatArray]:
     model = FlexibleSystem(
         name=mechanism.name, dim=2, beams=tuple(beams), bodies=tuple(bodies), point_masses=tuple(masses),
         joints=tuple(joints), loads=tuple(loads), outputs=tuple(outputs), distances=tuple(distances),
+        sliders=tuple(sliders),
         gravity=(float(case.gravity[0]), float(case.gravity[1])),
     )
     system = System2D(model)

@@ -303,6 +303,26 @@ class DistanceConstraint:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class SliderConstraint:
+    """A prismatic joint (2D): the point ``b`` stays on a guide line and ``b`` does not rotate
+    relative to the guide's body.
+
+    The guide passes through ``point`` along ``direction`` (global, in the reference pose) and
+    moves with ``a`` (``None`` = ground).
+    """
+
+    name: str
+    b: Anchor
+    point: tuple[float, ...]
+    direction: tuple[float, ...]
+    a: Anchor | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.direction) != 2 or not all(_finite(v) for v in self.direction) or math.hypot(*self.direction) == 0:
+            raise ModelError(f"slider '{self.name}': direction {self.direction!r} must be a non-zero 2-vector")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class PointLoad:
     """A dead load at ``at``: ``force`` (N) and ``moment`` (N m; 2D a float about z, 3D a vector),
     multiplied by ``scale(t)`` (default 1)."""
@@ -364,6 +384,7 @@ class FlexibleSystem:
     outputs: tuple[PointOutput, ...] = ()
     probes: tuple[StressProbe, ...] = ()
     distances: tuple[DistanceConstraint, ...] = ()
+    sliders: tuple[SliderConstraint, ...] = ()
     gravity: tuple[float, ...] = field(default=())
     rayleigh_alpha: float = 0.0
     rayleigh_beta: float = 0.0
@@ -417,6 +438,11 @@ class FlexibleSystem:
             check_anchor(f"distance constraint '{dc.name}' (a)", dc.a)
             if self.dim != 2:
                 pc.add(f"distance constraint '{dc.name}': only 2D systems support distance constraints")
+        for sc in self.sliders:
+            check_anchor(f"slider '{sc.name}' (b)", sc.b)
+            check_anchor(f"slider '{sc.name}' (a)", sc.a)
+            if self.dim != 2:
+                pc.add(f"slider '{sc.name}': only 2D systems support sliders")
         for ld in self.loads:
             check_anchor(f"load '{ld.name}'", ld.at)
             if len(ld.force) != self.dim:

@@ -204,6 +204,22 @@ class System2D:
             self.cons.append(_Con("distance", dc.name, nb, db, na, da, gp, L0, dc.length, row))
             self.distance_rows[dc.name] = row
             row += 1
+        self.sliders: list[tuple[str, int, tuple[float, float], int, np.ndarray, np.ndarray, float, int]] = []
+        for sc in model.sliders:
+            nb, db = self.anchor(sc.b)
+            n0 = np.array([-sc.direction[1], sc.direction[0]], dtype=float) / math.hypot(*sc.direction)
+            guide_pt = np.asarray(sc.point, dtype=float)
+            if sc.a is None:
+                na = -1
+                d_guide, n_local, th_a0 = guide_pt, n0, 0.0
+            else:
+                na, _ = self.anchor(sc.a)
+                th_a0 = float(self.node_theta0[na])
+                ca, sa = math.cos(th_a0), math.sin(th_a0)
+                Rt = np.array([[ca, sa], [-sa, ca]])
+                d_guide, n_local = Rt @ (guide_pt - self.node_X0[na]), Rt @ n0
+            self.sliders.append((sc.name, nb, db, na, d_guide, n_local, float(self.node_theta0[nb]) - th_a0, row))
+            row += 2
         pc.raise_if_any()
         self.fixed = fixed
         self.n_con = row
@@ -318,8 +334,24 @@ class System2D:
                 C = np.bincount(self._kidx, weights=Ce.ravel(), minlength=(nf + 1) ** 2).reshape(nf + 1, nf + 1)[:nf, :nf]  # type: ignore[assignment]
         return F, K, C
 
+    def _slider_terms(self, q: FloatArray, k: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Point of b, guide point, guide normal and d(normal)/d(theta_a) of slider ``k``."""
+        _, nb, db, na, d_guide, n_local, _, _ = self.sliders[k]
+        pb = self._pt(q, nb, db)
+        if na < 0:
+            return pb, d_guide, n_local, np.zeros(2)
+        tha = q[3 * na + 2]
+        ca, sa = math.cos(tha), math.sin(tha)
+        R = np.array([[ca, -sa], [sa, ca]])
+        dR = np.array([[-sa, -ca], [ca, -sa]])
+        return pb, q[3 * na: 3 * na + 2] + R @ d_guide, R @ n_local, dR @ n_local
+
     def constraint_values(self, q: FloatArray, t: float) -> FloatArray:
         g = np.zeros(self.n_con)
+        for k, (_, nb, _, na, _, _, ref, row) in enumerate(self.sliders):
+            pb, ga, n, _ = self._slider_terms(q, k)
+            g[row] = float(n @ (pb - ga))
+            g[row + 1] = q[3 * nb + 2] - (q[3 * na + 2] if na >= 0 else 0.0) - ref
         for c in self.cons:
             if c.kind == "position":
                 pb = self._pt(q, c.node_b, c.offset_b)
@@ -342,6 +374,20 @@ class System2D:
 
     def constraint_jacobian_full(self, q: FloatArray) -> FloatArray:
         G = np.zeros((self.n_con, self.n_tan))
+        for k, (_, nb, db, na, d_guide, _, _, row) in enumerate(self.sliders):
+            pb, ga, n, dn = self._slider_terms(q, k)
+            thb = q[3 * nb + 2]
+            cb, sb = math.cos(thb), math.sin(thb)
+            G[row, 3 * nb: 3 * nb + 2] = n
+            G[row, 3 * nb + 2] = float(n @ np.array([-sb * db[0] - cb * db[1], cb * db[0] - sb * db[1]]))
+            G[row + 1, 3 * nb + 2] = 1.0
+            if na >= 0:
+                tha = q[3 * na + 2]
+                ca, sa = math.cos(tha), math.sin(tha)
+                dga = np.array([-sa * d_guide[0] - ca * d_guide[1], ca * d_guide[0] - sa * d_guide[1]])
+                G[row, 3 * na: 3 * na + 2] = -n
+                G[row, 3 * na + 2] = float(dn @ (pb - ga)) - float(n @ dga)
+                G[row + 1, 3 * na + 2] = -1.0
         for c in self.cons:
             if c.kind == "position":
                 for node, d, sign in ((c.node_b, c.offset_b, 1.0), (c.node_a, c.offset_a, -1.0)):
@@ -426,6 +472,16 @@ class System2D:
                 rhs[c.row] = ldd - float(u @ (accs[0] - accs[1])) - curvature
             else:
                 rhs[c.row] = c.signal(t)[2] if c.signal is not None else 0.0
+        if self.sliders:
+            # quadratic velocity terms of the slider rows by a central second difference along
+            # the motion (s = 1e-4 s; truncation ~ s^2 times the fourth derivative)
+            hs = 1e-4
+            gp = self.constraint_values(q + hs * v, t + hs)
+            g0 = self.constraint_values(q, t)
+            gm = self.constraint_values(q - hs * v, t - hs)
+            d2 = (gp - 2.0 * g0 + gm) / (hs * hs)
+            for *_, row in self.sliders:
+                rhs[row: row + 2] = -d2[row: row + 2]
         # prescribed DOFs are not unknowns: move their accelerations to the right side
         if len(self.pres_dofs):
             G = self.constraint_jacobian_full(q)
@@ -471,6 +527,9 @@ class System2D:
         return f"{self.node_labels[node]}, {'xy'[comp] + ' force' if comp < 2 else 'moment'}{where}"
 
     def describe_constraint(self, k: int) -> str:
+        for name, *_, row in self.sliders:
+            if row <= k < row + 2:
+                return f"slider '{name}'"
         for c in self.cons:
             rows = 2 if c.kind == "position" else 1
             if c.kind == "distance" and c.row == k:
