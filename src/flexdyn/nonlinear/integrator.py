@@ -315,7 +315,8 @@ def _step(
         err = float(np.max(np.abs(da) * inc_scale)) if nf else 0.0
         if not math.isfinite(err):
             raise _NewtonFailure("non-finite increment", last_res, _where(problem, int(np.argmax(np.abs(rhs))), nf))
-        if err <= tol:
+        if err <= tol and it >= 1:  # at least two iterations: the position test alone is loose on
+            # accelerations and multipliers when h is small (their increments are scaled by h^2 beta)
             q1 = problem.integrate(s.q, h * (base_dq + h * bet * a1))
             v1 = base_v + hg * a1
             vdot1 = vdot_base + c_vdot * a1
