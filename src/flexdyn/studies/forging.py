@@ -12,9 +12,10 @@ and writes the seed's figures (5 to 9), the natural frequencies along the lift, 
 per case, ``summary.json`` and ``report.md`` (`flexdyn.studies.forging_report`).
 
 The rigid motion is smooth on the scale of the motion's duration, so the rigid solver visits
-200 intervals whatever the duration; the elastic response rings at the structure's frequencies,
-so the KED outputs are sampled `SAMPLES_PER_SECOND` times a second (about 20 per period of the
-first mode) on the rigid motion's dense output (`flexdyn.rigid.dense_output`).
+`RIGID_INTERVALS` intervals whatever the duration; the elastic response rings at the
+structure's frequencies, so the KED outputs are sampled `SAMPLES_PER_SECOND` times a second
+(about 20 per period of the first mode) on the rigid motion's dense output
+(`flexdyn.rigid.dense_output`, whose interpolation error is ~1e-8 m here).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ TONG = "A"
 TAUS_S = (20.0, 50.0, 100.0, 200.0)
 POSITIONS = ("lowest", "middle", "highest")
 FLEXIBLE_CHOICES = ("all", "cylinders", "links")
-RIGID_INTERVALS = 200
+RIGID_INTERVALS = 100
 SAMPLES_PER_SECOND = 60.0  # about 20 samples per period of the first mode (~3 Hz)
 COMPARISON_DAMPING = 0.05  # CHOSEN modal damping ratio for the damped undeformed-start comparison
 MODEL_FILE = Path(__file__).resolve().parent / "data" / "forging_dds.toml"
