@@ -44,8 +44,8 @@ def add_arguments(group: Any) -> None:
     """Options of the nonlinear method."""
     group.add_argument("--nl-substeps", type=int, default=10, metavar="N",
                        help="nonlinear steps per output step of the case (default 10)")
-    group.add_argument("--rho-inf", type=float, default=0.9, metavar="R",
-                       help="generalized-alpha spectral radius at infinity (default 0.9)")
+    group.add_argument("--rho-inf", type=float, default=None, metavar="R",
+                       help="generalized-alpha spectral radius at infinity (default 0.9, or the model file's)")
     group.add_argument("--nl-initial-state", choices=("quasi-static", "undeformed"), default="quasi-static",
                        help="elastic state at the start: equilibrium with gravity, loads and the rigid "
                             "motion's inertia forces (default), or undeformed")
@@ -287,7 +287,8 @@ def run(mechanism: Any, case: Any, args: argparse.Namespace) -> SimulationResult
     from flexdyn.nonlinear.simulate import result_from_trajectory
 
     substeps = int(getattr(args, "nl_substeps", 10) or 10)
-    rho = float(getattr(args, "rho_inf", 0.9))
+    rho_arg = getattr(args, "rho_inf", None)
+    rho = 0.9 if rho_arg is None else float(rho_arg)
     if substeps < 1:
         raise ModelError(f"--nl-substeps = {substeps} must be at least 1")
     model, system, _ = convert(mechanism, case)
