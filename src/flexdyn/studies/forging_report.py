@@ -26,6 +26,9 @@ class Verdict:
         return {True: "holds", False: "does not hold", None: "partly holds"}[self.holds]
 
 
+MAINLY = 1.5
+
+
 def _slope(xs: list[float], ys: list[float]) -> float:
     """Least-squares slope of log y against log x."""
     lx = [math.log(x) for x in xs]
@@ -100,13 +103,19 @@ def verdicts(summary: dict[str, Any]) -> list[Verdict]:
     v_dyn = fast["max_dynamic_dev_vertical_mm"]
     h_tot = fast["max_dev_horizontal_mm"]
     v_tot = fast["max_dev_vertical_mm"]
+    # "mainly" read as: the horizontal peak at least MAINLY times the vertical one
+    total_h = h_tot >= MAINLY * v_tot
+    dynamic_h = h_dyn >= MAINLY * v_dyn
     out.append(
         Verdict(
             "The error is mainly horizontal.",
-            (None if h_dyn > v_dyn else False) if h_tot < v_tot else True,
+            True if total_h and dynamic_h else (None if total_h or dynamic_h else False),
             f"tau = {fast['tau_s']:g} s: total deviation {h_tot:.3g} mm horizontal against {v_tot:.3g} mm vertical "
             f"(the static sag is mostly vertical: the oil columns of c1 carry the weight); dynamic part "
-            f"{h_dyn:.3g} mm horizontal against {v_dyn:.3g} mm vertical.",
+            f"{h_dyn:.3g} mm horizontal against {v_dyn:.3g} mm vertical (ratio {h_dyn / max(v_dyn, 1e-300):.2f}; "
+            f"'mainly' is taken as a ratio of at least {MAINLY:g}). The horizontal buffer cylinders c2 carry "
+            "little load while the hangers hang near the vertical, so their compliance shows only through the "
+            "horizontal inertia of the 700 t carrier.",
         )
     )
 
