@@ -213,15 +213,17 @@ def fig_initial_states(cases: Sequence[CaseRuns]) -> Any:
     lift = _lifts(cases)[0]
     t = lift.time / lift.duration_s
     fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-    for variant in ("all_undeformed", "all"):
-        result = lift.ked[variant]
-        dyn = _norm_mm(result[f"dynamic_deviation:{TONG}"])
-        axes[0].plot(t, dyn, **MEMBER_STYLE[variant])
+    styles = {
+        "all_undeformed": dict(color="C1", lw=0.7, label="undeformed start (undamped)"),
+        "all": dict(color="C3", lw=1.2, label="static-equilibrium start (undamped)"),
+    }
+    for variant, style in styles.items():
+        axes[0].plot(t, _norm_mm(lift.ked[variant][f"dynamic_deviation:{TONG}"]), **style)
     damped = lift.ked.get("all_undeformed_damped")
     if damped is not None:
         axes[0].plot(t, _norm_mm(damped[f"dynamic_deviation:{TONG}"]), color="C4", lw=1,
-                     label=f"undeformed start, modal damping {damped.meta.get('damping_ratio', '?')}")
-    axes[1].plot(t, _norm_mm(lift.ked["all"][f"dynamic_deviation:{TONG}"]), **MEMBER_STYLE["all"])
+                     label=f"undeformed start, modal damping ratio {damped.meta.get('damping_ratio', '?')}")
+    axes[1].plot(t, _norm_mm(lift.ked["all"][f"dynamic_deviation:{TONG}"]), **styles["all"])
     axes[0].set_title(f"(a) dynamic tong deviation, lifting tau = {lift.tau_s:g} s, two initial states")
     axes[1].set_title("(b) static-equilibrium start alone (magnified scale)")
     for ax in axes:
