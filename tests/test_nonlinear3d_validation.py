@@ -124,3 +124,62 @@ def test_solver_error_names_time_and_location() -> None:
 def test_crossing_frequency_of_a_sine() -> None:
     t = np.linspace(0.0, 3.0, 30001)
     assert cases.crossing_frequency(t, np.sin(7.0 * t + 0.3)) == pytest.approx(7.0, rel=1e-8)
+
+
+def _decay_ratio(alpha: float, beta: float) -> tuple[float, float]:
+    """Measured and predicted damping ratio of a cantilever's first flapwise mode with Rayleigh damping."""
+    # rotary inertia 1e-4 kg m (a 3.5 cm deep section): with nearly massless rotations and beta
+    # damping, the neglected q-derivative of the damping force slows Newton down
+    props = BeamProperties(EA=1e6, GAy=1e6, GAz=1e6, EIz=50.0, EIy=50.0, GJ=40.0, rhoA=1.0, rhoIz=1e-4,
+                           rhoIy=1e-4, rhoJ=2e-4)
+    model = FlexibleSystem(
+        name="damped cantilever", dim=3, rayleigh_alpha=alpha, rayleigh_beta=beta,
+        beams=(Beam(name="b", start=(0, 0, 0), end=(1, 0, 0), n_elements=8, properties=props),),
+        joints=(Joint(name="root", kind="clamp", b=Anchor(body="b", end="start")),),
+    )
+    from flexdyn.nonlinear.spatial.simulate3d import simulate_trajectory
+    from flexdyn.nonlinear.spatial.system3d import System3D
+
+    system = System3D(model)
+    w = float(natural_frequencies(system, n_modes=1)[0] * 2 * math.pi)
+    q0, _ = system.initial_state()
+    xi = q0.x[:, 0]
+    v = np.zeros((system.n_nodes, 6))
+    v[:, 2] = 1e-3 * xi**2  # close to the first mode's shape
+    v[:, 4] = -2e-3 * xi
+    _, traj = simulate_trajectory(model, t_end=6 * 2 * math.pi / w, dt=2 * math.pi / w / 80, rho_inf=1.0,
+                                  newton_tol=1e-10, initial_state=(q0, v.ravel()))
+    z = np.array([q.x[-1, 2] for q in traj.q])
+    peaks = [i for i in range(1, len(z) - 1) if z[i] > z[i - 1] and z[i] >= z[i + 1] and z[i] > 0]
+    # logarithmic decrement over the recorded positive peaks
+    n = len(peaks) - 1
+    delta = math.log(z[peaks[0]] / z[peaks[-1]]) / n
+    zeta = delta / math.sqrt(4 * math.pi**2 + delta**2)
+    return zeta, alpha / (2 * w) + beta * w / 2
+
+
+@pytest.mark.parametrize("alpha, beta", [(0.0, 1.6e-3), (1.0, 0.0)])
+def test_rayleigh_damping_gives_the_modal_damping_ratio(alpha: float, beta: float) -> None:
+    zeta, zeta_ref = _decay_ratio(alpha, beta)
+    # zeta = alpha/(2w) + beta w/2 for a mode; rho_inf = 1 adds no numerical damping; the second
+    # mode (6x higher, a few % of the response, damped faster with beta) perturbs the peaks: 10 %
+    assert zeta == pytest.approx(zeta_ref, rel=0.1)
+
+
+def test_stiffness_damping_does_not_damp_rigid_rotation() -> None:
+    """Strain-rate (beta) damping is objective: a free beam spinning rigidly keeps its energy."""
+    props = BeamProperties(EA=1e7, GAy=1e7, GAz=1e7, EIz=50.0, EIy=50.0, GJ=40.0, rhoA=1.0, rhoIz=1e-4,
+                           rhoIy=1e-4, rhoJ=2e-4)
+    model = FlexibleSystem(name="spinning", dim=3, rayleigh_beta=0.05,
+                           beams=(Beam(name="b", start=(-0.5, 0, 0), end=(0.5, 0, 0), n_elements=4, properties=props),))
+    from flexdyn.nonlinear.spatial.simulate3d import simulate_trajectory
+    from flexdyn.nonlinear.spatial.system3d import System3D
+
+    system = System3D(model)
+    q0, _ = system.initial_state()
+    v0 = system.rigid_motion_velocity(q0, np.array([0.0, 0.0, 3.0]), np.zeros(3))
+    _, traj = simulate_trajectory(model, t_end=1.0, dt=5e-3, initial_state=(q0, v0), newton_tol=1e-10)
+    E = np.array([system.kinetic_energy(v) + system.strain_energy(q) for q, v in zip(traj.q, traj.v)])
+    # the centrifugal stretch (rhoA w^2 L^2 / (8 EA) ~ 1e-7) is the only strain: its transient
+    # dissipates ~EA eps^2 L ~ 1e-7 J of the 0.375 J: relative 1e-6
+    assert abs(E[-1] - E[0]) / E[0] < 1e-5

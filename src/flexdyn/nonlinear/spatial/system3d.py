@@ -290,8 +290,17 @@ class System3D:
         return q.x[c[:, 0]], q.x[c[:, 1]], q.R[c[:, 0]], q.R[c[:, 1]]
 
     def strain_rates(self, q: Configuration, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Time derivatives of ``(Gamma, kappa)`` (n_el, 3) along the velocity ``v`` (central difference)."""
-        h = 1e-7
+        """Time derivatives of ``(Gamma, kappa)`` (n_el, 3) along the velocity ``v``.
+
+        Central difference along ``q o exp(+-h v)``, with ``h`` chosen so that the largest
+        scaled displacement ``h |v| / scale`` is 1e-5 (truncation ~1e-10, round-off ~1e-11
+        relative), whatever the size of ``v``.
+        """
+        vmax = float(np.max(np.abs(v) / self.dof_scale)) if v.size else 0.0
+        if vmax == 0.0:
+            z = np.zeros((len(self.L0), 3))
+            return z, z.copy()
+        h = 1e-5 / vmax
         qp = self.integrate(q, h * v)
         qm = self.integrate(q, -h * v)
         Gp, Kp = beam3d.element_strains(*self._element_states(qp), self.L0)
