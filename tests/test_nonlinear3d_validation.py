@@ -12,7 +12,15 @@ import numpy as np
 import pytest
 
 from flexdyn.errors import ModelError, SolverError
-from flexdyn.nonlinear.model import Anchor, Beam, BeamProperties, FlexibleSystem, Joint, PointOutput
+from flexdyn.nonlinear.model import (
+    Anchor,
+    Beam,
+    BeamProperties,
+    FlexibleSystem,
+    Joint,
+    PointOutput,
+    PrescribedAngle,
+)
 from flexdyn.nonlinear.signals import Sine
 from flexdyn.nonlinear.spatial.rotations import exp_so3
 from flexdyn.nonlinear.spatial.simulate3d import natural_frequencies, simulate, static_equilibrium
@@ -41,7 +49,7 @@ def _cantilever(n: int, start: np.ndarray, direction: np.ndarray, y_axis: np.nda
 
 def test_cantilever_frequencies_converge_at_second_order_in_both_planes() -> None:
     # Euler-Bernoulli limit (shear and rotary inertia negligible): w1 = 1.8751^2 sqrt(EI / (rhoA L^4))
-    errs = {"EIz": [], "EIy": []}
+    errs: dict[str, list[float]] = {"EIz": [], "EIy": []}
     ns = (4, 8, 16)
     for n in ns:
         f = natural_frequencies(_cantilever(n, np.zeros(3), np.array([1.0, 0, 0]), None), n_modes=2) * 2 * math.pi
@@ -74,8 +82,6 @@ def test_static_tip_deflection_is_rotation_invariant() -> None:
 def test_result_has_documented_signals_and_units() -> None:
     props = BeamProperties(EA=1e6, GAy=1e6, GAz=1e6, EIz=100.0, EIy=100.0, GJ=80.0, rhoA=1.0, rhoIz=1e-5,
                            rhoIy=1e-5, rhoJ=2e-5)
-    from flexdyn.nonlinear.model import PrescribedAngle
-
     model = FlexibleSystem(
         name="driven", dim=3, gravity=(0, 0, -9.81),
         beams=(Beam(name="b", start=(0, 0, 0), end=(0.5, 0, 0), n_elements=3, properties=props),),
@@ -183,3 +189,32 @@ def test_stiffness_damping_does_not_damp_rigid_rotation() -> None:
     # the centrifugal stretch (rhoA w^2 L^2 / (8 EA) ~ 1e-7) is the only strain: its transient
     # dissipates ~EA eps^2 L ~ 1e-7 J of the 0.375 J: relative 1e-6
     assert abs(E[-1] - E[0]) / E[0] < 1e-5
+
+
+def test_vectorised_outputs_match_per_step_evaluation() -> None:
+    """Joint angles, drive torques and energies over a trajectory (vectorised over time) equal
+    their one-configuration-at-a-time definitions."""
+    from flexdyn.nonlinear.spatial.simulate3d import result_from_trajectory, simulate_trajectory
+
+    model = cases.single_link_models(3)[1]
+    model = FlexibleSystem(
+        name="tilted driven link", dim=3, gravity=(0.0, 0.0, -9.81), beams=model.beams,
+        point_masses=model.point_masses, outputs=model.outputs,
+        joints=(Joint(name="hub", kind="revolute", b=Anchor(body="link", end="start"), axis=(0.3, 0.2, 1.0),
+                      drive=PrescribedAngle(signal=Sine(amplitude=0.5, omega=20.0))),),
+    )
+    system, traj = simulate_trajectory(model, t_end=0.02, dt=1e-3)
+    res = result_from_trajectory(model, system, traj)
+    jc = system.joint("hub")
+    angle = np.unwrap([jc.angle(q.x, q.R) for q in traj.q])
+    assert np.abs(angle - res["joint_angle:hub"]).max() < 1e-14
+    k = jc.n_rows - 1
+    torque = []
+    for i, q in enumerate(traj.q):
+        _, _, Jb = jc.evaluate(q.x, q.R, float(traj.time[i]))
+        torque.append(-traj.lam[i, jc.row + k] * float(Jb[k, 3:6] @ jc.n_b))
+    assert np.abs(np.array(torque) - res["joint_torque:hub"]).max() < 1e-12 * max(1.0, np.abs(torque).max())
+    energy = [system.kinetic_energy(v) + system.strain_energy(q) + system.gravity_potential(q)
+              for q, v in zip(traj.q, traj.v)]
+    total = res["energy:kinetic"] + res["energy:strain"] + res["energy:gravity"]
+    assert np.abs(np.array(energy) - total).max() < 1e-12 * max(1.0, np.abs(energy).max())

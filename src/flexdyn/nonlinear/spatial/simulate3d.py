@@ -240,9 +240,7 @@ def result_from_trajectory(
                 for k, s in enumerate(extra):
                     signals[f"stress_vm:{beam.name}@{s:g}"] = vm_extra[:, k]
                     units[f"stress_vm:{beam.name}@{s:g}"] = "Pa"
-    signals["energy:kinetic"] = np.array([system.kinetic_energy(v) for v in traj.v])
-    signals["energy:strain"] = np.array([system.strain_energy(q) for q in qs])
-    signals["energy:gravity"] = np.array([system.gravity_potential(q) for q in qs])
+    signals["energy:kinetic"], signals["energy:strain"], signals["energy:gravity"] = system.energies(qs, traj.v)
     for key in ("energy:kinetic", "energy:strain", "energy:gravity"):
         units[key] = "J"
     meta: dict[str, Any] = {

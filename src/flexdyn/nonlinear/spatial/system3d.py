@@ -450,29 +450,60 @@ class System3D:
         except KeyError:
             raise KeyError(f"system '{self.model.name}' has no joint '{name}'") from None
 
+    def _joint_frames(self, qs: list[Configuration], jc: JointConstraint) -> tuple[FloatArray, FloatArray]:
+        """Rotations of a joint's two nodes over a trajectory, (n_t, 3, 3) each (ground: I)."""
+        Rb = np.stack([q.R[jc.node_b] for q in qs])
+        if jc.node_a is None:
+            Ra = np.broadcast_to(np.eye(3), Rb.shape)
+        else:
+            Ra = np.stack([q.R[jc.node_a] for q in qs])
+        return Ra, Rb
+
     def joint_motion(self, qs: list[Configuration], vs: FloatArray, name: str) -> tuple[FloatArray, FloatArray]:
         """Relative angle (rad, unwrapped) and angular velocity (rad/s) of a revolute joint."""
         jc = self.joint(name)
-        ang = np.unwrap(np.array([jc.angle(q.x, q.R) for q in qs]))
-        vel = np.empty(len(qs))
-        for i, q in enumerate(qs):
-            n = jc.axis_global(q.R)
-            wb = q.R[jc.node_b] @ vs[i, 6 * jc.node_b + 3 : 6 * jc.node_b + 6]
-            wa = np.zeros(3) if jc.node_a is None else q.R[jc.node_a] @ vs[i, 6 * jc.node_a + 3 : 6 * jc.node_a + 6]
-            vel[i] = n @ (wb - wa)
-        return ang, vel
+        Ra, Rb = self._joint_frames(qs, jc)
+        ub = np.einsum("tij,j->ti", Rb, jc.u_b)
+        ang = np.unwrap(np.arctan2(np.einsum("tij,j,ti->t", Ra, jc.w_a, ub), np.einsum("tij,j,ti->t", Ra, jc.u_a, ub)))
+        n = np.einsum("tij,j->ti", Ra, jc.n_a)
+        wb = np.einsum("tij,tj->ti", Rb, vs[:, 6 * jc.node_b + 3 : 6 * jc.node_b + 6])
+        if jc.node_a is None:
+            wa = np.zeros_like(wb)
+        else:
+            wa = np.einsum("tij,tj->ti", Ra, vs[:, 6 * jc.node_a + 3 : 6 * jc.node_a + 6])
+        return ang, np.einsum("ti,ti->t", n, wb - wa)
 
     def drive_torque(self, qs: list[Configuration], lams: FloatArray, times: FloatArray, name: str) -> FloatArray:
-        """Torque (N m) the drive of a prescribed revolute applies to ``b`` about the joint axis."""
+        """Torque (N m) the drive of a prescribed revolute applies to ``b`` about the joint axis:
+        ``-lam_k (dg_k/dtheta_b . n_b)`` of its prescribed-angle row ``k``."""
         jc = self.joint(name)
         if jc.signal is None:
             raise KeyError(f"joint '{name}' has no prescribed angle")
-        out = np.empty(len(qs))
-        k = jc.n_rows - 1
-        for i, q in enumerate(qs):
-            _, _, Jb = jc.evaluate(q.x, q.R, float(times[i]))
-            out[i] = -lams[i, jc.row + k] * float(Jb[k, 3:6] @ jc.n_b)
-        return out
+        Ra, Rb = self._joint_frames(qs, jc)
+        phi = np.array([jc.signal(float(t))[0] for t in times])
+        left = np.cos(phi)[:, None] * jc.w_a - np.sin(phi)[:, None] * jc.u_a  # (n_t, 3), frame a
+        Q = np.einsum("tji,tjk->tik", Ra, Rb)
+        QtL = np.einsum("tji,tj->ti", Q, left)
+        # dg/dtheta_b = -(Q^T l) x u_b; its component along n_b = -(Q^T l).(u_b x n_b)
+        dg = -(QtL @ np.cross(jc.u_b, jc.n_b))
+        return np.asarray(-lams[:, jc.row + jc.n_rows - 1] * dg)
+
+    def energies(self, qs: list[Configuration], vs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Kinetic, strain and gravity energies (J) over a trajectory, (n_t,) each."""
+        kinetic = 0.5 * np.einsum("ti,ij,tj->t", vs, self.mass, vs)
+        x = np.stack([q.x for q in qs])
+        xflat = np.zeros((len(qs), self.n_nodes, 6))
+        xflat[:, :, :3] = x
+        gravity = -(xflat.reshape(len(qs), -1) @ (self.mass @ self._gvec))
+        if len(self.L0) == 0:
+            return kinetic, np.zeros(len(qs)), gravity
+        R = np.stack([q.R for q in qs])
+        c = self.conn
+        n_t = len(qs)
+        e = beam3d.strain_energy(x[:, c[:, 0]].reshape(-1, 3), x[:, c[:, 1]].reshape(-1, 3),
+                                 R[:, c[:, 0]].reshape(-1, 3, 3), R[:, c[:, 1]].reshape(-1, 3, 3),
+                                 np.tile(self.L0, n_t), np.tile(self.CG, (n_t, 1)), np.tile(self.CK, (n_t, 1)))
+        return kinetic, e.reshape(n_t, -1).sum(axis=1), gravity
 
     def section_force_history(self, qs: list[Configuration], vs: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Section forces over a trajectory, all time steps in one vectorised pass.
