@@ -70,23 +70,27 @@ def test_fourbar_on_the_nonlinear_engine_follows_the_rigid_motion():
     assert res.method == "nonlinear" and res.meta["end_effector"] == "P"
 
 
-def test_slider_crank_on_the_nonlinear_engine_balances_drive_work_and_energy():
-    # all-rigid slider-crank (pins, a ground slider, a prescribed crank): the drive torque's work
-    # equals the change of kinetic plus gravity energy (ideal joints). Trapezoidal quadrature of
-    # the power with h = 0.2 ms: error ~ h^2 |P''| T / 12 ~ 1e-6 of the energy change
+def test_slider_crank_on_the_nonlinear_engine_needs_the_rigid_drive_torque():
+    # all-rigid slider-crank (pins, a ground slider, a prescribed crank, the gas force on the
+    # piston): both methods solve the same rigid problem, so the engine's drive torque must be
+    # the rigid inverse dynamics' torque, whose power balance `inverse-dynamics-power` checks.
+    # Measured agreement ~1e-6 of the peak; tolerance 1e-3 (generalized-alpha's O(h^2)
+    # acceleration error at h = 0.2 ms against a motion time scale of 0.1 s: ~(h/0.1)^2 = 4e-6,
+    # plus the constraint scaling's round-off).
     from flexdyn.model.mechanism_loader import load_mechanism
     from flexdyn.nonlinear import method
     from flexdyn.nonlinear.integrator import simulate_problem
+    from flexdyn.rigid.simulate import simulate_rigid
 
     mech = load_mechanism(EXAMPLES / "slider_crank.toml")
     case = mech.case(None)
     _, system, _ = method.convert(mech, case)
     assert system.sliders, "the guide must become a slider constraint"
     traj = simulate_problem(system, t0=case.t_start, t_end=0.2, dt=2e-4, rho_inf=0.9)
-    E = np.array([system.kinetic_energy(v) + system.gravity_potential(q) for q, v in zip(traj.q, traj.v)])
-    power = system.drive_torque(traj, "O") * traj.v[:, 2]
-    work = np.concatenate(([0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(traj.time))))
-    assert np.abs((E - E[0]) - work).max() < 1e-4 * np.abs(E - E[0]).max()
+    rigid = simulate_rigid(mech, case.name, times=np.asarray(traj.time))
+    torque = system.drive_torque(traj, "O")
+    reference = rigid["joint_torque:O"]
+    assert np.abs(torque - reference).max() < 1e-3 * np.abs(reference).max()
     # the piston stays on its guide (y = 20 mm) and does not rotate
     n = system.body_node["piston"]
     q = np.asarray(traj.q)

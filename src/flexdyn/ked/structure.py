@@ -814,8 +814,7 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
 
     # point masses
     lump_att, lump_mass, lump_inertia = [], [], []
-    all_loads = [pl.name for pl in mechanism.payloads] + [f.name for f in mechanism.forces]
-    selected = set(case.loads) if case.loads else set(all_loads)
+    selected = mechanism.acting_loads(case)
     for payload in mechanism.payloads:
         if payload.name in selected:
             lump_att.append(attach(payload.body, payload.point))

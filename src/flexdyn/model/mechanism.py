@@ -408,7 +408,8 @@ class LoadCase:
     gravity
         Acceleration of gravity, global, m/s^2.
     loads
-        Names of the payloads and forces that act in this case.
+        Names of the payloads and forces that act in this case; empty: all of them act
+        (`Mechanism.acting_loads`).
     """
 
     name: str
@@ -518,6 +519,13 @@ class Mechanism:
         xy = np.asarray(list(self.points.values()), dtype=float)
         span = float(np.linalg.norm(xy.max(axis=0) - xy.min(axis=0))) if len(xy) else 0.0
         return span if span > 0 else 1.0
+
+    def acting_loads(self, case: LoadCase) -> set[str]:
+        """Names of the payloads and forces acting in ``case``: those it lists, or all of them
+        when it lists none."""
+        if case.loads:
+            return set(case.loads)
+        return {p.name for p in self.payloads} | {f.name for f in self.forces}
 
     def case(self, name: str | None) -> LoadCase:
         """The load case ``name``; with ``None``, the only case (error if there are several)."""

@@ -14,7 +14,8 @@ Conversion of a planar `Mechanism` into a `FlexibleSystem`:
 - a cylinder becomes a rigid `DistanceConstraint` following its length signal (or locked):
   the oil column is taken as rigid, so compare the link flexibility, not the hydraulic
   compliance, with KED; barrel and rod masses are lumped at the base and rod-end points;
-- payloads and point forces listed in the case act (a payload is a small rigid body welded at
+- the payloads and point forces acting in the case act (`Mechanism.acting_loads`: those it lists,
+  or all when it lists none; a payload is a small rigid body welded at
   its point); gravity from the case.
 
 Signals: those of `flexdyn.nonlinear.simulate` plus ``point:<p>``, ``rigid_point:<p>`` and
@@ -205,12 +206,13 @@ def convert(mechanism: Any, case: Any) -> tuple[Any, Any, FloatArray]:
             sliders.append(SliderConstraint(name=sj.name, b=b, a=a, point=(float(p0[0]), float(p0[1])),
                                             direction=(float(d[0]), float(d[1]))))
     loads = []
+    acting = mechanism.acting_loads(case)
     for pl in mechanism.payloads:
-        if pl.name in case.loads:
+        if pl.name in acting:
             add_lumped(anchor(pl.body, pl.point, f"payload '{pl.name}'"), global_point(pl.body, pl.point), pl.body,
                        pl.mass, pl.inertia, f"payload:{pl.name}")
     for f in mechanism.forces:
-        if f.name in case.loads:
+        if f.name in acting:
             at = anchor(f.body, f.point, f"force '{f.name}'")
             if at is not None:
                 loads.append(PointLoad(name=f.name, at=at, force=tuple(float(v) for v in f.vector),

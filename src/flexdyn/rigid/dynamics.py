@@ -88,8 +88,7 @@ def build_mass_model(mech: Mechanism, case: LoadCase) -> MassModel:
     body_mass = np.zeros(3 * len(mech.bodies))
     for i, body in enumerate(mech.bodies):
         body_mass[3 * i : 3 * i + 3] = (body.mass, body.mass, body.inertia)
-    all_loads = [p.name for p in mech.payloads] + [f.name for f in mech.forces]
-    selected = set(case.loads) if case.loads else set(all_loads)
+    selected = mech.acting_loads(case)
     bodies: list[int] = []
     s: list[tuple[float, float]] = []
     mass: list[float] = []
