@@ -29,7 +29,8 @@ from flexdyn.validation.registry import all_cases
 
 
 @pytest.mark.parametrize("name", ["nonlinear3d-tilted-pendulum", "nonlinear3d-rotating-beam-flapwise",
-                                  "nonlinear3d-in-plane-vs-2d", "nonlinear3d-energy", "nonlinear3d-stiff-limit"])
+                                  "nonlinear3d-in-plane-vs-2d", "nonlinear3d-energy", "nonlinear3d-stiff-limit",
+                                  "nonlinear3d-arm-vs-rnea"])
 def test_validation_case_passes(name: str) -> None:
     checks = all_cases()[name]()
     failed = [c.as_dict() for c in checks if not c.passed]

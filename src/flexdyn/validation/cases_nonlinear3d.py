@@ -433,3 +433,36 @@ def stiff_limit_case() -> list[Check]:
         Check(case="nonlinear3d-stiff-limit", quantity="tip deviation ratio flexible / stiff > 100",
               computed=float(out[1.0][1] > 100.0 * out[1e4][1]), reference=1.0, tolerance=0.0),
     ]
+
+
+# --------------------------------------------------------------------------------------------
+# (f) the 4-link percussion arm with stiff links against the serial-chain RNEA
+# --------------------------------------------------------------------------------------------
+@case("nonlinear3d-arm-vs-rnea")
+def arm_vs_rnea_case() -> list[Check]:
+    """Seed 001's 4-link arm (examples/percussion_arm.toml) with E x 1e4: the engine's drive
+    torques against the independent recursive Newton-Euler torques of the rigid arm."""
+    from pathlib import Path
+
+    from flexdyn.model.serial_loader import load_serial_arm
+    from flexdyn.studies.percussion import FlexibleSettings, build_flexible_model, rigid_analysis
+
+    path = Path(__file__).resolve().parents[3] / "examples" / "percussion_arm.toml"
+    arm = load_serial_arm(path, extra_tables=("pan", "flexible"))
+    model = build_flexible_model(arm, FlexibleSettings(elements_per_link=(2, 1, 2, 1)), stiffness_scale=1e4)
+    # static start (no sag ringing); rho_inf = 0.5 damps the unresolved stiff modes
+    res = simulate(model, t_end=0.4, dt=5e-4, rho_inf=0.5, start="static")
+    rigid = rigid_analysis(arm, res.time)
+    checks = []
+    for i, name in enumerate(res.names("joint_torque")):
+        tau_ref = rigid.torque[:, i]
+        scale = float(np.abs(tau_ref).max())
+        err = np.abs(res[f"joint_torque:{name}"] - tau_ref) / scale
+        # the cubic laws jump in acceleration at 0 and 0.238 s: even stiff links answer with a
+        # transient there (the flexible response to a step), so the median over the run is
+        # compared. Error sources: compliance (the real arm's ~1 % elastic deviation / 1e4 ->
+        # 1e-6) and the integrator's O(h^2) error of the rigid motion, (w h)^2/12 ~ 1e-5 for the
+        # laws' content up to w = 2 pi 10 Hz at h = 0.5 ms -> tolerance 1e-4
+        checks.append(Check(case="nonlinear3d-arm-vs-rnea", quantity=f"median |tau - tau_RNEA| / max |tau_RNEA|, {name}",
+                            computed=float(np.median(err)), reference=0.0, tolerance=1e-4, scale=1.0))
+    return checks
