@@ -402,7 +402,9 @@ def run_nonlinear_model(path: str | Path, case: str | None = None, args: argpars
     rho = getattr(args, "rho_inf", None) if args is not None else None
     from flexdyn.nonlinear.simulate import simulate
 
+    progress = args is not None and not getattr(args, "quiet", False)
     result = simulate(system, t_end=chosen.t_end, dt=float(dt) if dt else chosen.dt,
-                      rho_inf=float(rho) if rho is not None else chosen.rho_inf, output_every=chosen.output_every)
+                      rho_inf=float(rho) if rho is not None else chosen.rho_inf, output_every=chosen.output_every,
+                      progress=progress)
     result.meta.update({"case": chosen.name, "model_file": str(path)})
     return result

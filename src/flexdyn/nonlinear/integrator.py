@@ -161,11 +161,13 @@ def simulate_problem(
     max_iterations: int = 12,
     max_halvings: int = 8,
     output_every: int = 1,
+    progress: bool = False,
 ) -> Trajectory:
     """Integrate ``problem`` from ``t0`` to ``t_end`` with nominal step ``dt`` (s).
 
     Outputs every ``output_every``-th nominal step (and the initial state). Newton converges when
     the largest DOF increment, divided by the DOF's ``dof_scale``, is below ``newton_tol``.
+    ``progress`` shows a tqdm bar on stderr (hidden when stderr is not a terminal).
 
     Raises
     ------
@@ -187,15 +189,26 @@ def simulate_problem(
     vs = [state.v.copy()]
     vds = [state.vdot.copy()]
     lams = [state.lam.copy()]
-    for k in range(1, n_steps + 1):
-        t_next = min(t0 + k * dt, t_end) if k == n_steps else t0 + k * dt
-        state = _advance(problem, ga, state, t_next, newton_tol, max_iterations, max_halvings, stats, step=k)
-        if k % output_every == 0 or k == n_steps:
-            times.append(state.t)
-            qs.append(state.q)
-            vs.append(state.v.copy())
-            vds.append(state.vdot.copy())
-            lams.append(state.lam.copy())
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, desc="nonlinear", unit="step", leave=False, disable=None)
+    try:
+        for k in range(1, n_steps + 1):
+            t_next = min(t0 + k * dt, t_end) if k == n_steps else t0 + k * dt
+            state = _advance(problem, ga, state, t_next, newton_tol, max_iterations, max_halvings, stats, step=k)
+            if k % output_every == 0 or k == n_steps:
+                times.append(state.t)
+                qs.append(state.q)
+                vs.append(state.v.copy())
+                vds.append(state.vdot.copy())
+                lams.append(state.lam.copy())
+            if bar is not None:
+                bar.update()
+    finally:
+        if bar is not None:
+            bar.close()
     stats.wall_time_s = _time.perf_counter() - wall0
     return Trajectory(
         time=np.asarray(times), q=qs, v=np.asarray(vs), vdot=np.asarray(vds),

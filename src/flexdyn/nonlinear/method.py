@@ -297,7 +297,7 @@ def run(mechanism: Any, case: Any, args: argparse.Namespace) -> SimulationResult
     if getattr(args, "nl_initial_state", "quasi-static") == "quasi-static":
         quasi_static_start(system, case.t_start)
     traj = simulate_problem(system, t0=case.t_start, t_end=case.t_end, dt=case.dt / substeps, rho_inf=rho,
-                            output_every=substeps)
+                            output_every=substeps, progress=not getattr(args, "quiet", False))
     base = result_from_trajectory(model, system, traj)
     signals = {k: v for k, v in base.signals.items() if not k.startswith(("joint_angle:", "joint_velocity:", "joint_torque:"))}
     units = dict(base.units)

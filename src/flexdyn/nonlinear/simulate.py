@@ -57,12 +57,13 @@ def simulate_trajectory(
     max_halvings: int = 8,
     output_every: int = 1,
     system: Any = None,
+    progress: bool = False,
 ) -> tuple[Any, Trajectory]:
     """Integrate ``model``; return ``(system, trajectory)`` (see `simulate` for the arguments)."""
     sys_ = system if system is not None else build_system(model)
     traj = simulate_problem(
         sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
-        max_halvings=max_halvings, output_every=output_every,
+        max_halvings=max_halvings, output_every=output_every, progress=progress,
     )
     return sys_, traj
 
@@ -77,6 +78,7 @@ def simulate(
     max_iterations: int = 12,
     max_halvings: int = 8,
     output_every: int = 1,
+    progress: bool = False,
 ) -> SimulationResult:
     """Simulate ``model`` from rest in its reference configuration to ``t_end`` (s).
 
@@ -93,6 +95,8 @@ def simulate(
         longest beam length for translations, 1 rad for rotations).
     output_every
         Record every n-th step.
+    progress
+        Show a progress bar (tqdm, on stderr).
 
     Raises
     ------
@@ -102,7 +106,7 @@ def simulate(
     """
     sys_, traj = simulate_trajectory(
         model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
-        max_halvings=max_halvings, output_every=output_every,
+        max_halvings=max_halvings, output_every=output_every, progress=progress,
     )
     res = result_from_trajectory(model, sys_, traj)
     res.meta.update({"dt_s": dt, "rho_inf": rho_inf, "newton_tol": newton_tol})
