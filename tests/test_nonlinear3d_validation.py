@@ -219,3 +219,31 @@ def test_vectorised_outputs_match_per_step_evaluation() -> None:
               for q, v in zip(traj.q, traj.v)]
     total = res["energy:kinetic"] + res["energy:strain"] + res["energy:gravity"]
     assert np.abs(np.array(energy) - total).max() < 1e-12 * max(1.0, np.abs(energy).max())
+
+
+def test_45_degree_bend_matches_the_literature() -> None:
+    """Bathe & Bolourchi's 45-degree cantilever bend (R = 100, unit square section, E = 1e7,
+    G = E/2, tip load 600 normal to its plane): a large 3D deflection with bending-torsion coupling,
+    solved statically in 10 load steps with 8 straight segments of 2 elements."""
+    E, G, I, A = 1e7, 5e6, 1.0 / 12.0, 1.0
+    props = BeamProperties(EA=E * A, GAy=G * A * 5 / 6, GAz=G * A * 5 / 6, EIz=E * I, EIy=E * I,
+                           GJ=G * 0.1406, rhoA=1.0, rhoIz=1e-3, rhoIy=1e-3, rhoJ=2e-3)
+    R, n_seg = 100.0, 8
+    th = np.linspace(0.0, math.pi / 4, n_seg + 1)
+    pts = [(R * math.sin(t), R - R * math.cos(t), 0.0) for t in th]
+    beams = tuple(Beam(name=f"s{i}", start=pts[i], end=pts[i + 1], n_elements=2, properties=props, y_axis=(0, 0, 1))
+                  for i in range(n_seg))
+    joints = [Joint(name="root", kind="clamp", b=Anchor(body="s0", end="start"))]
+    joints += [Joint(name=f"w{i}", kind="clamp", a=Anchor(body=f"s{i - 1}", end="end"), b=Anchor(body=f"s{i}", end="start"))
+               for i in range(1, n_seg)]
+    from flexdyn.nonlinear.model import PointLoad
+
+    model = FlexibleSystem(name="45-degree bend", dim=3, beams=beams, joints=tuple(joints),
+                           loads=(PointLoad(name="P", at=Anchor(body=f"s{n_seg - 1}", end="end"), force=(0.0, 0.0, 600.0)),))
+    q, _ = static_equilibrium(model, n_increments=10, tol=1e-8)
+    tip = q.x[-1]
+    # published tip positions scatter by ~0.3 between formulations: Bathe & Bolourchi (1979)
+    # (47.2, 15.9, 53.4), Simo & Vu-Quoc (1986) (47.23, 15.79, 53.37), Cardona & Geradin (1988)
+    # (47.04, 15.55, 53.50); tolerance 1 % of the tip displacement (|u| ~ 71) around Simo & Vu-Quoc
+    ref = np.array([47.23, 15.79, 53.37])
+    assert np.linalg.norm(tip - ref) < 0.01 * np.linalg.norm(ref - np.array(pts[-1]))
