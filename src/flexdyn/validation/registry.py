@@ -41,17 +41,24 @@ class Check:
 
     @property
     def passed(self) -> bool:
-        return math.isfinite(self.computed) and self.rel_error <= self.tolerance
+        return bool(math.isfinite(self.computed) and self.rel_error <= self.tolerance)
 
     def as_dict(self) -> dict[str, object]:
+        """Plain Python values (cases may compute with numpy scalars), ready for JSON; a
+        non-finite number becomes ``None``."""
+
+        def number(value: float) -> float | None:
+            f = float(value)
+            return f if math.isfinite(f) else None
+
         return {
-            "case": self.case,
-            "quantity": self.quantity,
-            "computed": self.computed,
-            "reference": self.reference,
-            "rel_error": self.rel_error,
-            "tolerance": self.tolerance,
-            "passed": self.passed,
+            "case": str(self.case),
+            "quantity": str(self.quantity),
+            "computed": number(self.computed),
+            "reference": number(self.reference),
+            "rel_error": number(self.rel_error),
+            "tolerance": number(self.tolerance),
+            "passed": bool(self.passed),
         }
 
 
