@@ -247,3 +247,23 @@ def test_45_degree_bend_matches_the_literature() -> None:
     # (47.04, 15.55, 53.50); tolerance 1 % of the tip displacement (|u| ~ 71) around Simo & Vu-Quoc
     ref = np.array([47.23, 15.79, 53.37])
     assert np.linalg.norm(tip - ref) < 0.01 * np.linalg.norm(ref - np.array(pts[-1]))
+
+
+def test_step_halving_recovers_a_failed_step() -> None:
+    """Steps too large for Newton (5 iterations allowed) are retried in halves and still land near
+    the fine-step solution; every nominal output time is kept."""
+    props = BeamProperties(EA=1e6, GAy=1e6, GAz=1e6, EIz=100.0, EIy=100.0, GJ=80.0, rhoA=1.0, rhoIz=1e-4,
+                           rhoIy=1e-4, rhoJ=2e-4)
+    model = FlexibleSystem(
+        name="whip", dim=3, gravity=(0, 0, -9.81),
+        beams=(Beam(name="b", start=(0, 0, 0), end=(0.8, 0, 0), n_elements=4, properties=props),),
+        joints=(Joint(name="j", kind="revolute", b=Anchor(body="b", end="start"), axis=(0, 0, 1),
+                      drive=PrescribedAngle(signal=Sine(amplitude=1.0, omega=15.0))),),
+        outputs=(PointOutput(name="tip", at=Anchor(body="b", end="end")),),
+    )
+    coarse = simulate(model, t_end=0.2, dt=0.02, max_iterations=5)
+    fine = simulate(model, t_end=0.2, dt=5e-4, output_every=40)
+    assert len(coarse.time) == 11 and coarse.stats.steps > 10  # some steps were halved
+    # the 20 ms steps Newton accepts leave the first bending mode (~55 rad/s, w h ~ 1) under-
+    # resolved: its phase error bounds the tip error by ~1 % of the 0.8 m reach
+    assert np.abs(coarse["point:tip"] - fine["point:tip"]).max() < 0.01 * 0.8
