@@ -134,7 +134,7 @@ def _run_other(args: argparse.Namespace, kind: str) -> int:
         data = load_toml(args.model)
         arm = serial_arm_from_dict(data, source=str(args.model), extra_tables=("pan", "flexible"))
         settings = parse_flexible_settings(data.get("flexible"), arm.n_joints, source=str(args.model))
-        result = flexible_analysis(arm, settings)
+        result = flexible_analysis(arm, settings, progress=not args.quiet)
     with atomic_output_dir(args.out) as work:
         result.to_csv(work / "results.csv")
         atomic_write_json(work / "summary.json", generic_summary(result))

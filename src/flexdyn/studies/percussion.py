@@ -228,7 +228,7 @@ def build_flexible_model(arm: SerialArm, settings: FlexibleSettings, *, stiffnes
 
 def flexible_analysis(
     arm: SerialArm, settings: FlexibleSettings, *, t_end: float | None = None, stiffness_scale: float = 1.0,
-    start: str | None = None,
+    start: str | None = None, progress: bool = False,
 ) -> SimulationResult:
     """Simulate the flexible arm with the nonlinear 3D engine (no damping) to ``t_end`` (default
     ``arm.end_time``). Returns the engine's `SimulationResult` (``point:tip``, ``point:<link>.end``,
@@ -238,7 +238,7 @@ def flexible_analysis(
 
     model = build_flexible_model(arm, settings, stiffness_scale=stiffness_scale)
     return simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, rho_inf=settings.rho_inf,
-                    start=settings.start if start is None else start)  # type: ignore[arg-type]
+                    start=settings.start if start is None else start, progress=progress)  # type: ignore[arg-type]
 
 
 def start_frequencies(arm: SerialArm, settings: FlexibleSettings, n_modes: int = 6) -> FloatArray:
@@ -336,9 +336,9 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
     freqs: FloatArray | None = None
     if flexible:
         try:
-            flex = flexible_analysis(arm, settings)
+            flex = flexible_analysis(arm, settings, progress=True)
             other_start = "static" if settings.start == "undeformed" else "undeformed"
-            flex_other = flexible_analysis(arm, settings, start=other_start)
+            flex_other = flexible_analysis(arm, settings, start=other_start, progress=True)
             freqs = start_frequencies(arm, settings)
         except ImportError as exc:
             flex_reason = f"the nonlinear 3D engine is not available ({exc})"

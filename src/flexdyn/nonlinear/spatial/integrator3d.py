@@ -129,6 +129,7 @@ def integrate_system(
     output_every: int = 1,
     reuse_steps: int = 4,
     callback: Callable[[float, Any, FloatArray], None] | None = None,
+    progress: bool = False,
 ) -> Trajectory3D:
     """Integrate ``system`` from ``t0`` to ``t_end`` (s) with the nominal step ``dt`` (s).
 
@@ -149,6 +150,8 @@ def integrate_system(
     reuse_steps
         Keep a factorised iteration matrix for up to this many steps of the same size
         (refreshed earlier when Newton contracts poorly). 1 = refresh every step.
+    progress
+        Show a tqdm progress bar on stderr (hidden when stderr is not a terminal).
 
     Raises
     ------
@@ -170,17 +173,28 @@ def integrate_system(
     state = _State(t=t0, q=q0, v=np.array(v0, dtype=float), vdot=vdot0, a=vdot0.copy(), lam=lam0)
     n_steps = int(math.ceil((t_end - t0) / dt - 1e-9))
     times, qs, vs, vds, lams = [t0], [state.q], [state.v], [state.vdot], [state.lam]
-    for k in range(1, n_steps + 1):
-        t_next = t_end if k == n_steps else t0 + k * dt
-        state = _advance(system, ga, state, t_next, newton_tol, max_iterations, max_halvings, stats, k, 0, cache)
-        if callback is not None:
-            callback(state.t, state.q, state.v)
-        if k % output_every == 0 or k == n_steps:
-            times.append(state.t)
-            qs.append(state.q)
-            vs.append(state.v)
-            vds.append(state.vdot)
-            lams.append(state.lam)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, desc="nonlinear 3D", unit="step", leave=False, disable=None)
+    try:
+        for k in range(1, n_steps + 1):
+            t_next = t_end if k == n_steps else t0 + k * dt
+            state = _advance(system, ga, state, t_next, newton_tol, max_iterations, max_halvings, stats, k, 0, cache)
+            if callback is not None:
+                callback(state.t, state.q, state.v)
+            if k % output_every == 0 or k == n_steps:
+                times.append(state.t)
+                qs.append(state.q)
+                vs.append(state.v)
+                vds.append(state.vdot)
+                lams.append(state.lam)
+            if bar is not None:
+                bar.update()
+    finally:
+        if bar is not None:
+            bar.close()
     stats.wall_time_s = _time.perf_counter() - wall0
     stats.message = f"{stats.steps} steps, {stats.newton_iterations} Newton iterations"
     return Trajectory3D(

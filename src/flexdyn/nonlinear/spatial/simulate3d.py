@@ -123,6 +123,7 @@ def simulate_trajectory(
     initial_state: tuple[Configuration, FloatArray] | None = None,
     start: Start = "undeformed",
     system: System3D | None = None,
+    progress: bool = False,
 ) -> tuple[System3D, Trajectory3D]:
     """Integrate ``model``; return ``(system, trajectory)``. Arguments as in `simulate`."""
     sys_ = system if system is not None else System3D(model)
@@ -134,7 +135,7 @@ def simulate_trajectory(
     traj = integrate_system(
         sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, lambda_tol=lambda_tol,
         max_iterations=max_iterations, max_halvings=max_halvings, output_every=output_every,
-        initial_state=initial_state,
+        initial_state=initial_state, progress=progress,
     )
     return sys_, traj
 
@@ -153,6 +154,7 @@ def simulate(
     initial_state: tuple[Configuration, FloatArray] | None = None,
     start: Start = "undeformed",
     stations: dict[str, tuple[float, ...]] | None = None,
+    progress: bool = False,
 ) -> SimulationResult:
     """Simulate the 3D ``model`` to ``t_end`` (s) with step ``dt`` (s).
 
@@ -173,6 +175,8 @@ def simulate(
     stations
         Extra stress stations per beam, ``{beam: (s1, s2, ...)}`` in m from the beam's start; gives
         ``stress_vm:<beam>@<s>`` (Pa) and ``section_force:<beam>@<s>``.
+    progress
+        Show a progress bar (tqdm, on stderr).
 
     Raises
     ------
@@ -182,7 +186,7 @@ def simulate(
     sys_, traj = simulate_trajectory(
         model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, lambda_tol=lambda_tol,
         max_iterations=max_iterations, max_halvings=max_halvings, output_every=output_every,
-        initial_state=initial_state, start=start,
+        initial_state=initial_state, start=start, progress=progress,
     )
     res = result_from_trajectory(model, sys_, traj, stations=stations)
     res.meta.update({"dt_s": dt, "rho_inf": rho_inf, "newton_tol": newton_tol,
