@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from flexdyn.errors import FlexdynError, ModelError, ProblemCollector
+from flexdyn.errors import ModelError, ProblemCollector
 from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json, atomic_write_text
 from flexdyn.kinematics.serial import forward_kinematics
 from flexdyn.model.fields import TableReader, load_toml
@@ -335,15 +335,11 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
     flex_reason = ""
     freqs: FloatArray | None = None
     if flexible:
-        try:
-            flex = flexible_analysis(arm, settings, progress=True)
-            other_start = "static" if settings.start == "undeformed" else "undeformed"
-            flex_other = flexible_analysis(arm, settings, start=other_start, progress=True)
-            freqs = start_frequencies(arm, settings)
-        except ImportError as exc:
-            flex_reason = f"the nonlinear 3D engine is not available ({exc})"
-        except FlexdynError as exc:
-            flex_reason = f"the flexible analysis failed: {exc}"
+        # a failing solver raises with its diagnosis: the study's directory is then not written
+        flex = flexible_analysis(arm, settings, progress=True)
+        other_start = "static" if settings.start == "undeformed" else "undeformed"
+        flex_other = flexible_analysis(arm, settings, start=other_start, progress=True)
+        freqs = start_frequencies(arm, settings)
     else:
         flex_reason = "flexible analysis not requested"
 
