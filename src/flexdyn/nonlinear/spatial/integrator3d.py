@@ -39,7 +39,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from flexdyn.errors import SolverError
-from flexdyn.nonlinear.integrator import GeneralizedAlpha
+from flexdyn.nonlinear.integrator import GeneralizedAlpha, Trajectory
 from flexdyn.results import SolverStats
 
 FloatArray = NDArray[np.float64]
@@ -50,16 +50,8 @@ CONTRACTION_LIMIT = 0.05
 __all__ = ["Trajectory3D", "integrate_system", "consistent_accelerations"]
 
 
-@dataclass(slots=True, kw_only=True)
-class Trajectory3D:
-    """States at the output times: ``q`` (list of `Configuration`), ``v``, ``vdot`` (n_t, n_tan), ``lam`` (n_t, n_con)."""
-
-    time: FloatArray
-    q: list[Any]
-    v: FloatArray
-    vdot: FloatArray
-    lam: FloatArray
-    stats: SolverStats
+# the 2D integrator's trajectory type serves both engines
+Trajectory3D = Trajectory
 
 
 @dataclass(slots=True)
