@@ -39,3 +39,16 @@ def test_nonlinear_system_file_runs(tmp_path: Path) -> None:
     assert summary["method"] == "nonlinear"
     assert summary["time_span_s"][1] > 0
     assert summary["joints"]
+
+
+def test_ked_run_summary_reports_the_deviation(tmp_path: Path) -> None:
+    out = tmp_path / "boom"
+    args = ["run", str(EXAMPLES / "hydraulic_boom.toml"), "--case", "lifting", "--method", "ked", "--out", str(out), "--quiet", "--no-plots"]
+    assert main(args) == 0
+    dev = json.loads((out / "summary.json").read_text())["end_effector"]["deviation_mm"]
+    # a component never exceeds the magnitude; the start is static equilibrium, so the whole
+    # deviation at t = 0 is the static sag and bounds it from below
+    assert 0 < dev["static_at_start_mm"] <= dev["max_mm"] + 1e-9
+    assert max(dev["max_horizontal_mm"], dev["max_vertical_mm"]) <= dev["max_mm"] + 1e-9
+    assert dev["max_dynamic_mm"] > 0
+    assert 0.0 <= dev["time_of_max_dynamic_s"] <= 4.0

@@ -236,6 +236,8 @@ def summary(result: SimulationResult, mechanism: Mechanism) -> dict[str, Any]:
         },
         "meta": meta,
     }
+    if f"deviation:{point}" in result.signals:
+        out["end_effector"]["deviation_mm"] = deviation_summary(result, point)
     for name in result.names("cylinder_force"):
         F = np.asarray(result[f"cylinder_force:{name}"])
         L = np.asarray(result[f"cylinder_length:{name}"])
@@ -260,6 +262,26 @@ def summary(result: SimulationResult, mechanism: Mechanism) -> dict[str, Any]:
             "work_minus_energy_change_J": work - float(E[-1] - E[0]),
             "peak_driver_power_W": float(np.max(np.abs(P))),
         }
+    return out
+
+
+def deviation_summary(result: SimulationResult, point: str) -> dict[str, float]:
+    """Extremes of a flexible result's deviation from the rigid path at ``point``, in mm and s:
+    the whole deviation, its static part (sag) and its dynamic part, where the result has them."""
+    t = result.time
+    dev = np.asarray(result[f"deviation:{point}"])
+    out = {
+        "max_mm": 1e3 * float(np.linalg.norm(dev, axis=1).max()),
+        "max_horizontal_mm": 1e3 * float(np.abs(dev[:, 0]).max()),
+        "max_vertical_mm": 1e3 * float(np.abs(dev[:, 1]).max()),
+    }
+    if f"static_deviation:{point}" in result.signals:
+        out["static_at_start_mm"] = 1e3 * float(np.linalg.norm(result[f"static_deviation:{point}"][0]))
+    if f"dynamic_deviation:{point}" in result.signals:
+        dyn = np.linalg.norm(result[f"dynamic_deviation:{point}"], axis=1)
+        k = int(np.argmax(dyn))
+        out["max_dynamic_mm"] = 1e3 * float(dyn[k])
+        out["time_of_max_dynamic_s"] = float(t[k])
     return out
 
 
