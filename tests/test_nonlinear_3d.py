@@ -1,65 +1,14 @@
-"""Executable specifications of the spatial engine: SO(3) helpers, element, statics, 2D agreement."""
+"""The 3D path of `flexdyn.nonlinear.simulate` (the spatial engine) against the 2D engine and closed forms:
+statics, spin-up, a two-link chain, energy. The spatial engine's own kernels are specified in
+`tests/test_nonlinear3d_core.py`."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from flexdyn.nonlinear import beam3d
 from flexdyn.nonlinear.model import Anchor, Beam, BeamProperties, FlexibleSystem, Joint, PointLoad, PointOutput, PrescribedAngle
-from flexdyn.nonlinear.rotations import exp_so3, log_so3, right_jacobian, right_jacobian_inverse
 from flexdyn.nonlinear.signals import SpinUp
 from flexdyn.nonlinear.simulate import simulate, solve_static
-
-
-def test_so3_exp_log_and_right_jacobian():
-    rng = np.random.default_rng(3)
-    v = rng.normal(size=(6, 3))
-    R = exp_so3(v)
-    assert np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-14)
-    assert np.allclose(exp_so3(log_so3(R)), R, atol=1e-13)
-    dv = 1e-6 * rng.normal(size=(6, 3))
-    # exp(v + dv) = exp(v) exp(T(v) dv) + O(dv^2) ~ 1e-12
-    lhs = exp_so3(v + dv)
-    rhs = R @ exp_so3(np.einsum("eij,ej->ei", right_jacobian(v), dv))
-    assert np.abs(lhs - rhs).max() < 1e-11
-    assert np.allclose(right_jacobian(v) @ right_jacobian_inverse(v), np.eye(3), atol=1e-12)
-    # small-angle branches agree with the general formulas
-    tiny = np.array([[1e-7, -2e-7, 3e-8]])
-    assert np.allclose(exp_so3(tiny)[0], np.eye(3) + np.array([[0, -3e-8, -2e-7], [3e-8, 0, -1e-7], [2e-7, 1e-7, 0]]), atol=1e-13)
-
-
-def test_element_forces_are_the_energy_gradient_and_vanish_in_rigid_motion():
-    rng = np.random.default_rng(1)
-    ne = 4
-    L0 = rng.uniform(0.5, 1.5, ne)
-    Ra = exp_so3(rng.normal(size=(ne, 3)))
-    Rb = Ra @ exp_so3(0.3 * rng.normal(size=(ne, 3)))
-    xa = rng.normal(size=(ne, 3))
-    xb = xa + 1.05 * L0[:, None] * Ra[:, :, 0] + 0.05 * rng.normal(size=(ne, 3))
-    CN = rng.uniform(1, 3, (ne, 3)) * 100
-    CM = rng.uniform(1, 3, (ne, 3))
-
-    def energy(xa_, xb_, Ra_, Rb_):
-        G, K, _, _ = beam3d.strains(xa_, xb_, Ra_, Rb_, L0)
-        return 0.5 * L0 * ((CN * G * G).sum(1) + (CM * K * K).sum(1))
-
-    f = beam3d.internal_forces(xa, xb, Ra, Rb, L0, CN, CM)
-    fd = np.zeros_like(f)
-    for k in range(12):  # central differences, h = 1e-6: error ~1e-10 relative
-        fd[:, k] = (energy(*beam3d.perturbed(xa, xb, Ra, Rb, k, 1e-6)) - energy(*beam3d.perturbed(xa, xb, Ra, Rb, k, -1e-6))) / 2e-6
-    assert np.abs(f - fd).max() < 1e-8 * np.abs(f).max()
-    # the batched finite-difference tangent equals one-at-a-time differences of the forces
-    K = beam3d.tangent(xa, xb, Ra, Rb, L0, CN, CM, L0)
-    k = 7
-    col = (beam3d.internal_forces(*beam3d.perturbed(xa, xb, Ra, Rb, k, 1e-6), L0, CN, CM)
-           - beam3d.internal_forces(*beam3d.perturbed(xa, xb, Ra, Rb, k, -1e-6), L0, CN, CM)) / 2e-6
-    assert np.allclose(K[:, :, k], col, rtol=1e-9, atol=1e-9 * np.abs(col).max())
-    # undeformed element moved rigidly: no force
-    Q = exp_so3(np.array([0.4, -1.2, 2.0]))
-    R0 = np.broadcast_to(Q, (ne, 3, 3)).copy()
-    x1 = np.array([1.0, 2.0, 3.0]) + L0[:, None] * Q[:, 0]
-    f0 = beam3d.internal_forces(np.tile([1.0, 2.0, 3.0], (ne, 1)), x1, R0, R0, L0, CN, CM)
-    assert np.abs(f0).max() < 1e-10 * CN.max()
 
 
 def _props3d() -> BeamProperties:
@@ -77,7 +26,7 @@ def test_static_cantilever_bends_about_both_axes_like_the_2d_element():
             loads=(PointLoad(name="P", at=Anchor(body="b", end="end"), force=force),),
         )
         system, q = solve_static(model, n_increments=1)
-        tip = system.anchor_positions(q, Anchor(body="b", end="end"))[0]
+        tip = system.anchor_positions([q], Anchor(body="b", end="end"))[0]
         expected = -1e-4 / (3 * EI) * (1 - 1 / (4 * n * n))
         # shear compliance adds P L/GA = 1e-9 m
         assert abs(tip[comp] - expected) < 2e-3 * abs(expected)
@@ -143,8 +92,12 @@ def test_planar_two_link_chain_in_3d_equals_the_2d_engine():
         scale = np.abs(r2[f"joint_torque:{j}"]).max()
         assert np.abs(r2[f"joint_torque:{j}"] - r3[f"joint_torque:{j}"]).max() < 1e-3 * scale
         assert np.allclose(r2[f"joint_angle:{j}"], r3[f"joint_angle:{j}"], atol=1e-9)
+    # section forces at s = 0.05 m, inside the first of four 0.125 m elements: the 2D engine
+    # interpolates element-midpoint resultants, the spatial one recovers them at the element's
+    # midpoint and ends; the two differ by about (h/2) rho A a ~ 0.06 m x 1 kg/m x 10 m/s^2 =
+    # 0.6 N against a 38 N peak (measured 0.19 N): tolerance 1 % of the peak
     sf2, sf3 = r2["section_force:root"], r3["section_force:root"]
-    assert np.allclose(sf2[:, [0, 1, 2]], sf3[:, [0, 1, 5]], rtol=0, atol=1e-3 * np.abs(sf2).max())
+    assert np.allclose(sf2[:, [0, 1, 2]], sf3[:, [0, 1, 5]], rtol=0, atol=1e-2 * np.abs(sf2).max())
 
 
 def test_spatial_flexible_pendulum_conserves_energy_at_second_order():

@@ -45,7 +45,7 @@ FloatArray = NDArray[np.float64]
 
 
 class MechanicalProblem(Protocol):
-    """What the integrator needs from a discretised system (see `System2D`, `System3D`)."""
+    """What the integrator needs from a discretised system (see `System2D`; the spatial engine has its own integrator)."""
 
     n_tan: int  # size of the tangent (velocity) vector
     free: NDArray[np.int64]  # indices of the unknown tangent DOFs

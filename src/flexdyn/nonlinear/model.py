@@ -1,7 +1,7 @@
 """Description of a flexible multibody system (2D or 3D): the constant *model*.
 
-Objects here describe; `flexdyn.nonlinear.system2d` / `system3d` discretise; the integrator
-solves; `flexdyn.nonlinear.stress` post-processes. Everything is SI.
+Objects here describe; `flexdyn.nonlinear.system2d` and `flexdyn.nonlinear.spatial` discretise; the integrators
+solve; `flexdyn.nonlinear.stress` post-processes. Everything is SI.
 
 Building blocks
 ---------------

@@ -1,6 +1,7 @@
 """Public entry points of the nonlinear engine.
 
-``build_system(model)``  discretise a `FlexibleSystem` (2D: `System2D`, 3D: `System3D`).
+``build_system(model)``  discretise a `FlexibleSystem` (2D: `System2D`; 3D: the spatial engine's
+`System3D`, `flexdyn.nonlinear.spatial`, to which 3D models are handed throughout).
 ``simulate(model, t_end=..., dt=...)``  integrate and return a `SimulationResult` (method
 ``"nonlinear"``) with the signals
 
@@ -36,12 +37,12 @@ FloatArray = NDArray[np.float64]
 
 
 def build_system(model: FlexibleSystem) -> Any:
-    """The discretised system for ``model`` (`System2D` or `System3D`)."""
+    """The discretised system for ``model``: `System2D`, or the spatial engine's `System3D`."""
     if model.dim == 2:
         from flexdyn.nonlinear.system2d import System2D
 
         return System2D(model)
-    from flexdyn.nonlinear.system3d import System3D
+    from flexdyn.nonlinear.spatial.system3d import System3D
 
     return System3D(model)
 
@@ -59,7 +60,15 @@ def simulate_trajectory(
     system: Any = None,
     progress: bool = False,
 ) -> tuple[Any, Trajectory]:
-    """Integrate ``model``; return ``(system, trajectory)`` (see `simulate` for the arguments)."""
+    """Integrate ``model``; return ``(system, trajectory)`` (see `simulate` for the arguments).
+    A 3D model goes to the spatial engine (`flexdyn.nonlinear.spatial`)."""
+    if model.dim == 3:
+        from flexdyn.nonlinear.spatial.simulate3d import simulate_trajectory as simulate_trajectory_3d
+
+        return simulate_trajectory_3d(
+            model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max(max_iterations, 20),
+            max_halvings=max_halvings, output_every=output_every, system=system, progress=progress,
+        )
     sys_ = system if system is not None else build_system(model)
     traj = simulate_problem(
         sys_, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
@@ -104,6 +113,13 @@ def simulate(
         If Newton fails even after step halving; the message names time, step, residual and the
         element or joint of the largest residual.
     """
+    if model.dim == 3:
+        from flexdyn.nonlinear.spatial.simulate3d import simulate as simulate_3d
+
+        return simulate_3d(
+            model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max(max_iterations, 20),
+            max_halvings=max_halvings, output_every=output_every, progress=progress,
+        )
     sys_, traj = simulate_trajectory(
         model, t_end=t_end, dt=dt, rho_inf=rho_inf, newton_tol=newton_tol, max_iterations=max_iterations,
         max_halvings=max_halvings, output_every=output_every, progress=progress,
@@ -182,6 +198,12 @@ def solve_static(
     SolverError
         If an increment does not converge.
     """
+    if model.dim == 3:
+        from flexdyn.nonlinear.spatial.simulate3d import static_equilibrium
+
+        sys3 = build_system(model)
+        q3, _ = static_equilibrium(sys3, t=t, n_increments=n_increments, tol=tol, max_iterations=max_iterations)
+        return sys3, q3
     sys_ = build_system(model)
     q, v = sys_.initial_state()
     nf = len(sys_.free)
