@@ -129,7 +129,7 @@ def _run_other(args: argparse.Namespace, kind: str) -> int:
     else:
         from flexdyn.model.fields import load_toml
         from flexdyn.model.serial_loader import serial_arm_from_dict
-        from flexdyn.studies.percussion import flexible_analysis, parse_flexible_settings
+        from flexdyn.nonlinear.serial_arm import flexible_analysis, parse_flexible_settings
 
         data = load_toml(args.model)
         arm = serial_arm_from_dict(data, source=str(args.model), extra_tables=("pan", "flexible"))

@@ -445,7 +445,8 @@ def arm_vs_rnea_case() -> list[Check]:
     from pathlib import Path
 
     from flexdyn.model.serial_loader import load_serial_arm
-    from flexdyn.studies.percussion import FlexibleSettings, build_flexible_model, rigid_analysis
+    from flexdyn.nonlinear.serial_arm import FlexibleSettings, build_flexible_model
+    from flexdyn.studies.percussion import rigid_analysis
 
     path = Path(__file__).resolve().parents[3] / "examples" / "percussion_arm.toml"
     arm = load_serial_arm(path, extra_tables=("pan", "flexible"))

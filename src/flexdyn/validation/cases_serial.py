@@ -133,7 +133,8 @@ def percussion_rigid_limit() -> list[Check]:
     tolerance the style guide sets for fitted orders). The deviation at x1000 must also be below
     1e-3 of the 75 mm note (the 1/E law from ~10 mm at x1 predicts ~10 um).
     """
-    from flexdyn.studies.percussion import FlexibleSettings, flexible_analysis, load_percussion_model, rigid_analysis
+    from flexdyn.nonlinear.serial_arm import FlexibleSettings, flexible_analysis
+    from flexdyn.studies.percussion import load_percussion_model, rigid_analysis
 
     arm, _, _ = load_percussion_model()
     settings = FlexibleSettings(elements_per_link=(1,) * arm.n_joints, time_step=1e-3, rho_inf=0.9)
