@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from scipy.linalg.lapack import dgesv as _dgesv
 
 from flexdyn.errors import SolverError
+from flexdyn.progress import progress_bar
 from flexdyn.results import SolverStats
 
 FloatArray = NDArray[np.float64]
@@ -189,12 +190,7 @@ def simulate_problem(
     vs = [state.v.copy()]
     vds = [state.vdot.copy()]
     lams = [state.lam.copy()]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_steps, desc="nonlinear", unit="step", leave=False, disable=None)
-    try:
+    with progress_bar(n_steps, "nonlinear", enabled=progress) as advance:
         for k in range(1, n_steps + 1):
             t_next = min(t0 + k * dt, t_end) if k == n_steps else t0 + k * dt
             state = _advance(problem, ga, state, t_next, newton_tol, max_iterations, max_halvings, stats, step=k)
@@ -204,11 +200,7 @@ def simulate_problem(
                 vs.append(state.v.copy())
                 vds.append(state.vdot.copy())
                 lams.append(state.lam.copy())
-            if bar is not None:
-                bar.update()
-    finally:
-        if bar is not None:
-            bar.close()
+            advance()
     stats.wall_time_s = _time.perf_counter() - wall0
     return Trajectory(
         time=np.asarray(times), q=qs, v=np.asarray(vs), vdot=np.asarray(vds),

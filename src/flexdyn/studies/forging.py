@@ -34,6 +34,7 @@ from flexdyn.ked.simulate import simulate_ked
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.model.mechanism_loader import load_mechanism
 from flexdyn.model.signals import ConstantSignal, SineRampSignal
+from flexdyn.progress import progress_bar
 from flexdyn.results import SimulationResult
 from flexdyn.rigid.dense_output import resample_motion
 from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion, to_result
@@ -126,13 +127,8 @@ def run_cases(mechanism: Mechanism, *, quick: bool = False, progress: bool = Tru
     ] + [("leaning", None, pos, leaning_case(mechanism, pos, n_intervals)) for pos in POSITIONS]
     # the study's cases join the model's own, so that every solver can find them by name
     mechanism = dataclasses.replace(mechanism, cases={**mechanism.cases, **{s[3].name: s[3] for s in specs}})
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(specs), desc="forging study", unit="case", leave=False)
     out: list[CaseRuns] = []
-    try:
+    with progress_bar(len(specs), "forging study", unit="case", enabled=progress) as advance:
         for kind, tau, position, case in specs:
             coarse = solve_rigid_motion(mechanism, case.name)
             n_out = max(n_intervals, int(np.ceil(rate * (case.t_end - case.t_start))))
@@ -147,11 +143,7 @@ def run_cases(mechanism: Mechanism, *, quick: bool = False, progress: bool = Tru
             )
             runs.ked = _ked_variants(mechanism, case.name, motion, undeformed=kind == "lifting")
             out.append(runs)
-            if bar is not None:
-                bar.update()
-    finally:
-        if bar is not None:
-            bar.close()
+            advance()
     return out
 
 

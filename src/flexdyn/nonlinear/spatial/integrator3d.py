@@ -39,6 +39,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from flexdyn.errors import SolverError
+from flexdyn.progress import progress_bar
 from flexdyn.nonlinear.integrator import GeneralizedAlpha, Trajectory
 from flexdyn.results import SolverStats
 
@@ -165,12 +166,7 @@ def integrate_system(
     state = _State(t=t0, q=q0, v=np.array(v0, dtype=float), vdot=vdot0, a=vdot0.copy(), lam=lam0)
     n_steps = int(math.ceil((t_end - t0) / dt - 1e-9))
     times, qs, vs, vds, lams = [t0], [state.q], [state.v], [state.vdot], [state.lam]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_steps, desc="nonlinear 3D", unit="step", leave=False, disable=None)
-    try:
+    with progress_bar(n_steps, "nonlinear 3D", enabled=progress) as advance:
         for k in range(1, n_steps + 1):
             t_next = t_end if k == n_steps else t0 + k * dt
             state = _advance(system, ga, state, t_next, newton_tol, max_iterations, max_halvings, stats, k, 0, cache)
@@ -182,11 +178,7 @@ def integrate_system(
                 vs.append(state.v)
                 vds.append(state.vdot)
                 lams.append(state.lam)
-            if bar is not None:
-                bar.update()
-    finally:
-        if bar is not None:
-            bar.close()
+            advance()
     stats.wall_time_s = _time.perf_counter() - wall0
     stats.message = f"{stats.steps} steps, {stats.newton_iterations} Newton iterations"
     return Trajectory3D(
