@@ -140,3 +140,20 @@ def test_geometric_stiffness_gives_euler_buckling_load() -> None:
     lam = np.sort(lam[np.isfinite(lam) & (lam.real > 0)].real)
     p_cr = np.pi**2 * E * I / Lc**2
     assert lam[0] == pytest.approx(p_cr, rel=1e-4)
+
+
+def test_timoshenko_element_gives_the_exact_cantilever_tip_deflection() -> None:
+    # one element, clamped at node 1, tip load P: v = P L^3/(3EI) + P L/(G As) exactly, and
+    # phi = 0 is the Euler-Bernoulli element
+    from flexdyn.fem.frame2d import local_stiffness, shear_parameter
+
+    E, G, A, As, I, L, P = 206e9, 79e9, 0.36, 0.2, 0.065, 0.8, 1e6
+    phi = shear_parameter(E, I, G, As, L)
+    k = local_stiffness(E, A, I, L, phi=phi)[0]
+    free = [3, 4, 5]
+    u = np.linalg.solve(k[np.ix_(free, free)], np.array([0.0, P, 0.0]))
+    assert u[1] == pytest.approx(P * L**3 / (3 * E * I) + P * L / (G * As), rel=1e-12)
+    np.testing.assert_allclose(local_stiffness(E, A, I, L, phi=0.0), local_stiffness(E, A, I, L), rtol=0, atol=0)
+    k_t = local_stiffness(E, A, I, L, phi=phi)[0]
+    assert np.allclose(k_t, k_t.T)
+    assert np.linalg.eigvalsh(k_t)[3:].min() > 0  # three rigid-body modes, the rest positive

@@ -52,7 +52,7 @@ def _broadcast(*values: ArrayLike) -> list[FloatArray]:
     return [np.ascontiguousarray(a, dtype=float) for a in shaped]
 
 
-def local_stiffness(E: ArrayLike, A: ArrayLike, I: ArrayLike, L: ArrayLike) -> FloatArray:
+def local_stiffness(E: ArrayLike, A: ArrayLike, I: ArrayLike, L: ArrayLike, *, phi: ArrayLike = 0.0) -> FloatArray:
     """Element stiffness in local axes.
 
     Parameters
@@ -65,20 +65,24 @@ def local_stiffness(E: ArrayLike, A: ArrayLike, I: ArrayLike, L: ArrayLike) -> F
         Second moment of area about the out-of-plane axis, m^4.
     L
         Element length, m.
+    phi
+        Shear-flexibility ratio ``12 E I / (G A_s L^2)`` (`shear_parameter`); 0 (default) is
+        Euler-Bernoulli. With ``phi > 0`` the bending block is the exact two-node Timoshenko
+        stiffness, which reproduces a cantilever's tip deflection ``P L^3/(3EI) + P L/(G A_s)``.
 
     Returns
     -------
     ndarray, shape (n, 6, 6)
         Stiffness in N/m, N, N m, for DOFs ``[u1 v1 th1 u2 v2 th2]``.
     """
-    E_, A_, I_, L_ = _broadcast(E, A, I, L)
+    E_, A_, I_, L_, phi_ = _broadcast(E, A, I, L, phi)
     n = E_.shape[0]
     k = np.zeros((n, 6, 6))
     ea = E_ * A_ / L_
     ei = E_ * I_
     k[:, 0, 0] = k[:, 3, 3] = ea
     k[:, 0, 3] = k[:, 3, 0] = -ea
-    b = _bending_block(ei, L_)
+    b = _bending_block(ei, L_, phi_)
     idx = (1, 2, 4, 5)
     for a, i in enumerate(idx):
         for c, j in enumerate(idx):
@@ -86,16 +90,23 @@ def local_stiffness(E: ArrayLike, A: ArrayLike, I: ArrayLike, L: ArrayLike) -> F
     return k
 
 
-def _bending_block(ei: FloatArray, L: FloatArray) -> FloatArray:
-    """Euler-Bernoulli bending stiffness on ``[v1 th1 v2 th2]``, shape (n, 4, 4)."""
-    c = ei / L**3
+def _bending_block(ei: FloatArray, L: FloatArray, phi: FloatArray) -> FloatArray:
+    """Bending stiffness on ``[v1 th1 v2 th2]``, shape (n, 4, 4): Euler-Bernoulli at
+    ``phi = 0``, two-node Timoshenko otherwise."""
+    c = ei / ((1.0 + phi) * L**3)
     L2 = L * L
     b = np.empty((ei.shape[0], 4, 4))
     b[:, 0] = np.stack([12 + 0 * L, 6 * L, -12 + 0 * L, 6 * L], axis=-1)
-    b[:, 1] = np.stack([6 * L, 4 * L2, -6 * L, 2 * L2], axis=-1)
+    b[:, 1] = np.stack([6 * L, (4 + phi) * L2, -6 * L, (2 - phi) * L2], axis=-1)
     b[:, 2] = np.stack([-12 + 0 * L, -6 * L, 12 + 0 * L, -6 * L], axis=-1)
-    b[:, 3] = np.stack([6 * L, 2 * L2, -6 * L, 4 * L2], axis=-1)
+    b[:, 3] = np.stack([6 * L, (2 - phi) * L2, -6 * L, (4 + phi) * L2], axis=-1)
     return b * c[:, None, None]
+
+
+def shear_parameter(E: ArrayLike, I: ArrayLike, G: ArrayLike, shear_area: ArrayLike, L: ArrayLike) -> FloatArray:
+    """Timoshenko's shear-flexibility ratio ``phi = 12 E I / (G A_s L^2)`` (dimensionless)."""
+    E_, I_, G_, As_, L_ = _broadcast(E, I, G, shear_area, L)
+    return np.asarray(12.0 * E_ * I_ / (G_ * As_ * L_**2))
 
 
 def local_mass(rho: ArrayLike, A: ArrayLike, L: ArrayLike, *, lumped: bool = False) -> FloatArray:
@@ -209,6 +220,7 @@ def element_matrices(
     rho: ArrayLike,
     *,
     lumped: bool = False,
+    phi: ArrayLike = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
     """Global stiffness and mass of planar frame elements.
 
@@ -220,6 +232,10 @@ def element_matrices(
         Young's modulus (Pa), area (m^2), second moment (m^4), density (kg/m^3); scalar or (n,).
     lumped
         Use the lumped mass (see `local_mass`).
+    phi
+        Shear-flexibility ratio of each element (`local_stiffness`); the mass stays the
+        Euler-Bernoulli one (its shear-coupled terms are of order ``phi`` times the small
+        rotary part).
 
     Returns
     -------
@@ -228,7 +244,7 @@ def element_matrices(
     """
     L, c, s = direction_cosines(xy1, xy2)
     T = transformation(c, s)
-    k = local_stiffness(E, A, I, L)
+    k = local_stiffness(E, A, I, L, phi=phi)
     m = local_mass(rho, A, L, lumped=lumped)
     Tt = np.transpose(T, (0, 2, 1))
     K = Tt @ k @ T

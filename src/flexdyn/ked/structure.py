@@ -51,7 +51,7 @@ import scipy.linalg as sla
 from numpy.typing import NDArray
 
 from flexdyn.errors import ModelError, SolverError
-from flexdyn.fem.frame2d import element_matrices, end_forces_from_stiffness, local_stiffness
+from flexdyn.fem.frame2d import element_matrices, end_forces_from_stiffness, local_stiffness, shear_parameter
 from flexdyn.model.mechanism import BeamMember, Cylinder, LoadCase, Mechanism
 from flexdyn.model.sections import Section
 
@@ -168,6 +168,7 @@ class InstantaneousStructure:
     el_A: FloatArray
     el_I: FloatArray
     el_rho: FloatArray
+    el_phi: FloatArray  # Timoshenko shear-flexibility ratio 12 E I / (G A_s L^2) of each element
     el_member: tuple[str, ...]
     el_section: tuple[Section, ...]
     # attachments
@@ -724,7 +725,7 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
     member_nodes: dict[int, dict[str, int]] = {}
     member_node_list: dict[int, list[int]] = {}
     el_nodes: list[tuple[int, int]] = []
-    el_E, el_A, el_I, el_rho = [], [], [], []
+    el_E, el_A, el_I, el_rho, el_phi = [], [], [], [], []
     el_member: list[str] = []
     el_section: list[Section] = []
     for i, body in enumerate(mechanism.bodies):
@@ -759,6 +760,8 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
                     el_A.append(body.section.A)
                     el_I.append(body.section.Iz)
                     el_rho.append(body.material.rho)
+                    length = float(np.linalg.norm(sb - sa)) / body.n_elements
+                    el_phi.append(float(shear_parameter(body.material.E, body.section.Iz, body.material.G, body.section.Asy, length)[0]))
                     el_member.append(body.name)
                     el_section.append(body.section)
                     prev = nxt
@@ -897,6 +900,7 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
         el_A=np.asarray(el_A, dtype=float),
         el_I=np.asarray(el_I, dtype=float),
         el_rho=np.asarray(el_rho, dtype=float),
+        el_phi=np.asarray(el_phi, dtype=float),
         el_member=tuple(el_member),
         el_section=tuple(el_section),
         att=_Attach(
@@ -935,7 +939,8 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
         lo, hi = int(nd[own_arr].min()), int(nd[own_arr].max()) + 3
         assert hi - lo == 3 * len(own_arr), "member nodes must be numbered contiguously"
         sel = nb[el[:, 0]] == i
-        Ke, Me = element_matrices(nl[el[sel, 0]], nl[el[sel, 1]], structure.el_E[sel], structure.el_A[sel], structure.el_I[sel], structure.el_rho[sel])
+        Ke, Me = element_matrices(nl[el[sel, 0]], nl[el[sel, 1]], structure.el_E[sel], structure.el_A[sel], structure.el_I[sel],
+                                  structure.el_rho[sel], phi=structure.el_phi[sel])
         K0 = np.zeros((hi - lo, hi - lo))
         M0 = np.zeros_like(K0)
         d = el_dofs[sel] - lo
@@ -962,5 +967,5 @@ def element_section_forces(structure: InstantaneousStructure, q: FloatArray, z: 
     # the members move rigidly, so every element keeps its length: one stiffness for all instants
     d = xy2 - xy1
     length = np.linalg.norm(d, axis=2)
-    k_local = local_stiffness(s.el_E, s.el_A, s.el_I, length[0])
+    k_local = local_stiffness(s.el_E, s.el_A, s.el_I, length[0], phi=s.el_phi)
     return end_forces_from_stiffness(k_local, d[..., 0] / length, d[..., 1] / length, u)
