@@ -1,8 +1,11 @@
-"""The compiled planar kernels (`flexdyn.nonlinear.kernels2d`) against the vectorised numpy
-element (`beam2d`) and the per-joint Python constraint code of `System2D`, on a randomly
-deformed four-bar (pins with body offsets, a ground pin, a prescribed crank) and a slider-crank
-(a slider besides the pins). Both compute the same formulas, so they must agree to round-off:
-1e-12 relative to the largest entry (the sums run in a different order)."""
+"""The compiled planar kernels (`flexdyn.nonlinear.kernels2d`). The beam kernels against the
+vectorised numpy element (`beam2d`) on a randomly deformed four-bar (pins with body offsets, a
+ground pin, a prescribed crank) and slider-crank: the same formulas, so they agree to round-off
+(1e-12 relative to the largest entry; the sums run in a different order). The constraint
+kernel, the only implementation of the constraints, against central finite differences of its
+own values (Jacobian) and of G^T lam (Hessian) on a model with every kind: pins with offsets on
+both sides, a clamp, distances between bodies and to ground, a driven slider guided by a turning
+body and a free slider on ground."""
 
 from __future__ import annotations
 
@@ -12,7 +15,8 @@ import numpy as np
 import pytest
 
 from flexdyn.model.flexible import (
-    Anchor, Beam, BeamProperties, FlexibleSystem, Joint, PrescribedAngle, RigidBody, SliderConstraint,
+    Anchor, Beam, BeamProperties, DistanceConstraint, FlexibleSystem, Joint, PrescribedAngle, RigidBody,
+    SliderConstraint,
 )
 from flexdyn.model.signals import SineSignal as Sine
 from flexdyn.nonlinear.system2d import System2D
@@ -74,8 +78,79 @@ def test_compiled_residual_and_tangent_match_the_python_path(build) -> None:
     Gf = s.constraint_jacobian_full(q)
     r_ref = (s.mass @ vd + F - s.external_force(q, 0.1) + Gf.T @ lam)[s.free]
     K_ref = K_el + s._constraint_hessian(q, lam)
-    for got, ref in ((r, r_ref), (g, s.constraint_values(q, 0.1)), (G, Gf[:, s.free]), (K, K_ref)):
+    for got, ref in ((r, r_ref), (K, K_ref)):
         assert got.shape == ref.shape
         assert np.abs(got - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0)
     r2, g2, G2, K2, _ = s.evaluate_with_jacobian(q, v, vd, lam, 0.1, tangent=False)
     assert K2 is None and np.allclose(r2, r, rtol=0, atol=1e-12 * np.abs(r).max()) and np.array_equal(g2, g) and np.array_equal(G2, G)
+
+
+def _every_constraint() -> FlexibleSystem:
+    """Three rigid bodies and a beam: every constraint kind, at offsets, with signals."""
+    return FlexibleSystem(
+        name="all-kinds", dim=2,
+        bodies=(RigidBody(name="arm", mass=1.0, inertia=0.1, position=(0.1, 0.2), angle=0.3),
+                RigidBody(name="block", mass=0.5, inertia=0.01, position=(0.5, 0.4), angle=-0.2),
+                RigidBody(name="shoe", mass=0.2, inertia=0.01, position=(0.0, -0.3), angle=0.1)),
+        beams=(Beam(name="link", start=(0.3, 0.3), end=(0.7, 0.5), n_elements=3, properties=PROPS),),
+        joints=(
+            Joint(name="O", kind="revolute", b=Anchor(body="arm", offset=(-0.1, 0.05))),
+            Joint(name="A", kind="revolute", a=Anchor(body="arm", offset=(0.15, -0.02)),
+                  b=Anchor(body="link", end="start", offset=(0.01, 0.02))),
+            Joint(name="C", kind="clamp", a=Anchor(body="link", end="end"), b=Anchor(body="block", offset=(0.03, -0.04))),
+        ),
+        distances=(
+            DistanceConstraint(name="d1", b=Anchor(body="block", offset=(0.05, 0.02)),
+                               a=Anchor(body="arm", offset=(0.02, 0.07)), length=Sine(offset=0.45, amplitude=0.01, omega=4.0)),
+            DistanceConstraint(name="d2", b=Anchor(body="shoe", offset=(0.02, 0.01)), ground_point=(-0.4, -0.5)),
+        ),
+        sliders=(
+            SliderConstraint(name="s1", b=Anchor(body="shoe", offset=(0.01, -0.03)), a=Anchor(body="arm"),
+                             point=(0.05, -0.1), direction=(0.3, -1.0), position=Sine(amplitude=0.02, omega=3.0)),
+            SliderConstraint(name="s2", b=Anchor(body="block", offset=(-0.02, 0.03)), point=(0.0, 0.43),
+                             direction=(1.0, 0.1)),
+        ),
+    )
+
+
+def test_constraint_jacobian_and_hessian_match_finite_differences() -> None:
+    s = System2D(_every_constraint())
+    assert {int(k) for k in s.con_kind} == {0, 1, 2, 3}
+    rng = np.random.default_rng(7)
+    q0, _ = s.initial_state()
+    q = q0 + 0.1 * rng.normal(size=q0.size)
+    lam = rng.normal(size=s.n_con)
+    t = 0.2
+    G = s._constraints(q, lam, t, False)[1]
+    # central differences, step 1e-6 (m or rad; the model is ~0.5 m): truncation ~ h^2 g''' / 6
+    # ~ 1e-13, round-off ~ 1e-16 / h ~ 1e-10 of the entries (O(1)): agreement to 1e-8
+    h = 1e-6
+    G_fd = np.zeros_like(G)
+    H_fd = np.zeros((s.n_tan, s.n_tan))
+    for i in range(s.n_tan):
+        dq = np.zeros(s.n_tan)
+        dq[i] = h
+        gp, Gp, _ = s._constraints(q + dq, lam, t, False)
+        gm, Gm, _ = s._constraints(q - dq, lam, t, False)
+        G_fd[:, i] = (gp - gm) / (2 * h)
+        H_fd[:, i] = (Gp.T @ lam - Gm.T @ lam) / (2 * h)
+    assert np.abs(G - G_fd).max() <= 1e-8 * np.abs(G).max()
+    H = s._constraint_hessian(q, lam)
+    H_ref = H_fd[np.ix_(s.free, s.free)]
+    assert np.abs(H_ref).max() > 0.1  # the test sees the terms it checks
+    assert np.abs(H - H_ref).max() <= 1e-8 * np.abs(H_ref).max()
+    # the values against the anchors' positions (an independent evaluation of the points)
+    g = s.constraint_values(q, t)
+    pos = lambda body, off, end=None: s.anchor_positions(q, Anchor(body=body, offset=off, end=end))  # noqa: E731
+    row_a = next(c.row for c in s.cons if c.joint == "A")
+    assert np.allclose(g[row_a: row_a + 2], pos("link", (0.01, 0.02), "start") - pos("arm", (0.15, -0.02)), atol=1e-15)
+    length0 = float(np.linalg.norm(np.array([0.02 * math.cos(0.1) - 0.01 * math.sin(0.1),
+                                             0.02 * math.sin(0.1) + 0.01 * math.cos(0.1)]) + [0.0, -0.3] - [-0.4, -0.5]))
+    d2 = float(np.linalg.norm(pos("shoe", (0.02, 0.01)) - [-0.4, -0.5])) - length0
+    assert abs(g[s.distance_rows["d2"]] - d2) <= 1e-15
+    d1 = float(np.linalg.norm(pos("block", (0.05, 0.02)) - pos("arm", (0.02, 0.07)))) - (0.45 + 0.01 * math.sin(4.0 * t))
+    assert abs(g[s.distance_rows["d1"]] - d1) <= 1e-15
+    row_s2 = s.sliders[1][-1]
+    n = np.array([-0.1, 1.0]) / math.hypot(1.0, 0.1)
+    assert abs(g[row_s2] - float(n @ (pos("block", (-0.02, 0.03)) - [0.0, 0.43]))) <= 1e-15
+    assert abs(g[row_s2 + 1] - (q[3 * s.body_node["block"] + 2] + 0.2)) <= 1e-15

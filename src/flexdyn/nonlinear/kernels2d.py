@@ -1,13 +1,13 @@
 """Compiled (numba) kernels of the planar engine's residual: beam forces, their tangent
-assembled straight into the free-DOF matrix, and the pin constraints (point b of one node on
-point a of another, or on a ground point).
+assembled straight into the free-DOF matrix, and every constraint kind (pins, relative
+rotations, distances, sliders) with its analytic Hessian.
 
 Why compiled: on the benchmark mechanisms a Newton iteration did ~60 small numpy calls
 (1-3 us each) for 16 elements and 2-3 joints; these loops do the same work in a few
 microseconds (docs/decisions.md, "numba for the planar residual"). The formulas are those of
-`flexdyn.nonlinear.beam2d.internal_forces` (element forces and tangent) and of
-`System2D.constraint_values` / `constraint_jacobian_full` / `_constraint_hessian` for pins;
-the tests check the kernels against them.
+`flexdyn.nonlinear.beam2d.internal_forces` (element forces and tangent; the tests check the
+kernels against it); the constraints exist only here (the tests check their Jacobian and
+Hessian against finite differences of their values).
 """
 
 from __future__ import annotations
@@ -125,45 +125,164 @@ def beam_tangent(q: FloatArray, nodes: IntArray, L0: FloatArray, EA: FloatArray,
                 K[idx[i], idx[j]] += Ke[i, j]
 
 
+# constraint kinds of `constraints` (``System2D`` builds the table)
+PIN, ROTATION, DISTANCE, PROJECTION = 0, 1, 2, 3
+
+
 @_jit
-def pins(q: FloatArray, lam: FloatArray, node_b: IntArray, off_b: FloatArray, node_a: IntArray, off_a: FloatArray,
-         ground: FloatArray, rows: IntArray, g: FloatArray, G: FloatArray, fmap: IntArray, hdiag: FloatArray,
-         hessian: bool) -> None:  # pragma: no cover - compiled
-    """Pin constraints ``p_b - p_a = 0`` (p = x + R(theta) d; a ground point when ``node_a < 0``):
-    values into ``g``, Jacobian rows into ``G`` (n_con, n_tan) and, with ``hessian``,
-    ``d(G^T lam)/dq`` (diagonal: only the offsets turn) into ``hdiag`` (n_free + 1, by ``fmap``)."""
-    for k in range(rows.shape[0]):
+def _add_h(hr: IntArray, hc: IntArray, hv: FloatArray, n: int, i: int, j: int, v: float) -> int:  # pragma: no cover
+    hr[n] = i
+    hc[n] = j
+    hv[n] = v
+    return n + 1
+
+
+@_jit
+def constraints(q: FloatArray, lam: FloatArray, kind: IntArray, nodes: IntArray, offs: FloatArray, vecs: FloatArray,
+                refs: FloatArray, rows: IntArray, target: FloatArray, g: FloatArray, G: FloatArray, hr: IntArray,
+                hc: IntArray, hv: FloatArray, hessian: bool) -> int:  # pragma: no cover - compiled
+    """Every Lagrange constraint: values into ``g`` (n_con,), Jacobian rows added to ``G``
+    (n_con, n_tan) and, with ``hessian``, ``d(G^T lam)/dq`` as (row, column, value) triplets in
+    ``hr, hc, hv`` (full DOF indices; duplicates add); returns the number of triplets.
+
+    Points are p = x + R(theta) d of a node (``nodes[k] = (b, a)``, ``a < 0``: ground) with
+    ``offs[k] = (d_b, d_a)``. Kinds, each row minus ``refs[k] + target[k]``:
+    PIN (2 rows) p_b - p_a (a ground point ``vecs[k]``); ROTATION theta_b - theta_a;
+    DISTANCE |p_b - p_a| (ground point ``vecs[k]``); PROJECTION w . (p_b - p_a) with the unit
+    vector w = R(theta_a) ``vecs[k]`` fixed in a (a slider's normal or axis; on ground w = vecs[k]
+    and p_a = d_a)."""
+    nh = 0
+    for k in range(kind.shape[0]):
         row = rows[k]
-        gx = 0.0
-        gy = 0.0
-        for side in range(2):
-            if side == 0:
-                node = node_b[k]
-                dx0 = off_b[k, 0]
-                dy0 = off_b[k, 1]
-                sign = 1.0
-            else:
-                node = node_a[k]
-                dx0 = off_a[k, 0]
-                dy0 = off_a[k, 1]
-                sign = -1.0
-            if node < 0:
-                gx -= ground[k, 0]
-                gy -= ground[k, 1]
-                continue
-            i = 3 * node
-            th = q[i + 2]
-            c = math.cos(th)
-            s = math.sin(th)
-            rx = c * dx0 - s * dy0
-            ry = s * dx0 + c * dy0
-            gx += sign * (q[i] + rx)
-            gy += sign * (q[i + 1] + ry)
-            G[row, i] += sign
-            G[row + 1, i + 1] += sign
-            G[row, i + 2] += -sign * ry
-            G[row + 1, i + 2] += sign * rx
+        nb = nodes[k, 0]
+        na = nodes[k, 1]
+        ib = 3 * nb
+        cb = math.cos(q[ib + 2])
+        sb = math.sin(q[ib + 2])
+        rbx = cb * offs[k, 0] - sb * offs[k, 1]
+        rby = sb * offs[k, 0] + cb * offs[k, 1]
+        pbx = q[ib] + rbx
+        pby = q[ib + 1] + rby
+        ia = 3 * na
+        rax = 0.0
+        ray = 0.0
+        if na >= 0:
+            ca = math.cos(q[ia + 2])
+            sa = math.sin(q[ia + 2])
+            rax = ca * offs[k, 2] - sa * offs[k, 3]
+            ray = sa * offs[k, 2] + ca * offs[k, 3]
+            pax = q[ia] + rax
+            pay = q[ia + 1] + ray
+        elif kind[k] == PROJECTION:
+            ca = 1.0
+            sa = 0.0
+            pax = offs[k, 2]
+            pay = offs[k, 3]
+        else:
+            ca = 1.0
+            sa = 0.0
+            pax = vecs[k, 0]
+            pay = vecs[k, 1]
+        c = refs[k] + target[k]
+        if kind[k] == PIN:
+            g[row] = pbx - pax
+            g[row + 1] = pby - pay
+            G[row, ib] += 1.0
+            G[row + 1, ib + 1] += 1.0
+            G[row, ib + 2] += -rby
+            G[row + 1, ib + 2] += rbx
+            if hessian:  # d2(R d)/dtheta2 = -R d
+                nh = _add_h(hr, hc, hv, nh, ib + 2, ib + 2, -(lam[row] * rbx + lam[row + 1] * rby))
+            if na >= 0:
+                G[row, ia] -= 1.0
+                G[row + 1, ia + 1] -= 1.0
+                G[row, ia + 2] -= -ray
+                G[row + 1, ia + 2] -= rax
+                if hessian:
+                    nh = _add_h(hr, hc, hv, nh, ia + 2, ia + 2, lam[row] * rax + lam[row + 1] * ray)
+        elif kind[k] == ROTATION:
+            g[row] = q[ib + 2] - (q[ia + 2] if na >= 0 else 0.0) - c
+            G[row, ib + 2] += 1.0
+            if na >= 0:
+                G[row, ia + 2] -= 1.0
+        elif kind[k] == DISTANCE:
+            dx = pbx - pax
+            dy = pby - pay
+            length = math.sqrt(dx * dx + dy * dy)
+            ux = dx / length
+            uy = dy / length
+            g[row] = length - c
+            # J: d(p_b - p_a)/dq on the (up to 6) DOFs of the two nodes
+            dofs = np.empty(6, dtype=np.int64)
+            jx = np.zeros(6)
+            jy = np.zeros(6)
+            nd = 3 if na < 0 else 6
+            for side in range(nd // 3):
+                i0 = ib if side == 0 else ia
+                sg = 1.0 if side == 0 else -1.0
+                rx = rbx if side == 0 else rax
+                ry = rby if side == 0 else ray
+                dofs[3 * side] = i0
+                dofs[3 * side + 1] = i0 + 1
+                dofs[3 * side + 2] = i0 + 2
+                jx[3 * side] = sg
+                jy[3 * side + 1] = sg
+                jx[3 * side + 2] = -sg * ry
+                jy[3 * side + 2] = sg * rx
+            for i in range(nd):
+                G[row, dofs[i]] += ux * jx[i] + uy * jy[i]
+            if hessian:  # lam (J^T (I - u u^T) J / l + the turning offsets' -u . R d)
+                w = lam[row] / length
+                for i in range(nd):
+                    ui = ux * jx[i] + uy * jy[i]
+                    for j in range(nd):
+                        uj = ux * jx[j] + uy * jy[j]
+                        v = w * (jx[i] * jx[j] + jy[i] * jy[j] - ui * uj)
+                        if v != 0.0:
+                            nh = _add_h(hr, hc, hv, nh, dofs[i], dofs[j], v)
+                nh = _add_h(hr, hc, hv, nh, ib + 2, ib + 2, -lam[row] * (ux * rbx + uy * rby))
+                if na >= 0:
+                    nh = _add_h(hr, hc, hv, nh, ia + 2, ia + 2, lam[row] * (ux * rax + uy * ray))
+        else:  # PROJECTION
+            wx = ca * vecs[k, 0] - sa * vecs[k, 1]
+            wy = sa * vecs[k, 0] + ca * vecs[k, 1]
+            dx = pbx - pax
+            dy = pby - pay
+            g[row] = wx * dx + wy * dy - c
+            G[row, ib] += wx
+            G[row, ib + 1] += wy
+            G[row, ib + 2] += wx * -rby + wy * rbx
+            if na >= 0:
+                # w' = perp(w) = (-wy, wx); d(R d_a)/dtheta_a = perp(r_a)
+                G[row, ia] -= wx
+                G[row, ia + 1] -= wy
+                G[row, ia + 2] += -wy * dx + wx * dy - (wx * -ray + wy * rax)
             if hessian:
-                hdiag[fmap[i + 2]] += -sign * (lam[row] * rx + lam[row + 1] * ry)
-        g[row] = gx
-        g[row + 1] = gy
+                lr = lam[row]
+                nh = _add_h(hr, hc, hv, nh, ib + 2, ib + 2, -lr * (wx * rbx + wy * rby))
+                if na >= 0:
+                    # theta_b theta_a: w' . perp(r_b); x_b theta_a: w'; x_a theta_a: -w'
+                    v = lr * (-wy * -rby + wx * rbx)
+                    nh = _add_h(hr, hc, hv, nh, ib + 2, ia + 2, v)
+                    nh = _add_h(hr, hc, hv, nh, ia + 2, ib + 2, v)
+                    for i, wc in ((ib, -wy), (ib + 1, wx), (ia, wy), (ia + 1, -wx)):
+                        nh = _add_h(hr, hc, hv, nh, i, ia + 2, lr * wc)
+                        nh = _add_h(hr, hc, hv, nh, ia + 2, i, lr * wc)
+                    # theta_a theta_a: -w . (p_b - p_a) - 2 w' . perp(r_a) + w . r_a
+                    v = -(wx * dx + wy * dy) - 2.0 * (-wy * -ray + wx * rax) + (wx * rax + wy * ray)
+                    nh = _add_h(hr, hc, hv, nh, ia + 2, ia + 2, lr * v)
+    return nh
+
+
+def hessian_capacity(kind: IntArray) -> int:
+    """Most triplets `constraints` can write for a table of these kinds."""
+    per = {PIN: 2, ROTATION: 0, DISTANCE: 38, PROJECTION: 11}
+    return int(sum(per[int(k)] for k in kind))
+
+
+@_jit
+def scatter_triplets(K: FloatArray, fmap: IntArray, hr: IntArray, hc: IntArray, hv: FloatArray, n: int
+                     ) -> None:  # pragma: no cover - compiled
+    """Add the first ``n`` triplets to ``K`` ((n_free + 1)^2) at the free indices ``fmap``."""
+    for k in range(n):
+        K[fmap[hr[k]], fmap[hc[k]]] += hv[k]

@@ -254,16 +254,7 @@ class System2D:
             mom = float(ld.moment) if not isinstance(ld.moment, tuple) else float(ld.moment[-1])
             self._loads.append((node, off, np.asarray(ld.force, dtype=float), mom, ld.scale))
 
-        pins = [c for c in self.cons if c.kind == "position"]
-        self._non_pin_constraints = len(pins) < len(self.cons) or bool(self.sliders)
-        self._pin_data = (
-            np.asarray([c.node_b for c in pins], dtype=np.int64),
-            np.asarray([c.offset_b for c in pins], dtype=float).reshape(-1, 2),
-            np.asarray([c.node_a for c in pins], dtype=np.int64),
-            np.asarray([c.offset_a for c in pins], dtype=float).reshape(-1, 2),
-            np.asarray([c.ground_point for c in pins], dtype=float).reshape(-1, 2),
-            np.asarray([c.row for c in pins], dtype=np.int64),
-        )
+        self._build_constraint_table()
         self._no_matrix = np.zeros((1, 1))
         self._no_values = np.zeros((1, 6, 6))
         # sparse tangent: element entries that land on free DOFs, and their (row, col)
@@ -273,6 +264,71 @@ class System2D:
         self._sparse_keep, self._sparse_rows, self._sparse_cols = keep, rows[keep], cols[keep]
         self.mass_free_sparse = sp.csr_matrix(self.mass_free)
         self._mass_op = sp.csr_matrix(M) if n > SPARSE_TANGENT_LIMIT else M
+
+    def _build_constraint_table(self) -> None:
+        """The arrays `kernels2d.constraints` reads (one entry per joint, slider or distance row
+        group) and the signals of their time-dependent targets."""
+        K = kernels2d
+        kind: list[int] = []
+        nodes: list[tuple[int, int]] = []
+        offs: list[tuple[float, ...]] = []
+        vecs: list[tuple[float, float]] = []
+        refs: list[float] = []
+        rows: list[int] = []
+        signals: list[tuple[int, Signal]] = []
+
+        def add(k: int, nb: int, na: int, off: tuple[float, ...], vec: Any, ref: float, row: int,
+                signal: Signal | None = None) -> None:
+            if signal is not None:
+                signals.append((len(kind), signal))
+            kind.append(k)
+            nodes.append((nb, na))
+            offs.append(tuple(float(x) for x in off))
+            vecs.append((float(vec[0]), float(vec[1])))
+            refs.append(float(ref))
+            rows.append(row)
+
+        for c in self.cons:
+            if c.kind == "position":
+                add(K.PIN, c.node_b, c.node_a, (*c.offset_b, *c.offset_a), c.ground_point, 0.0, c.row)
+            elif c.kind == "rotation":
+                add(K.ROTATION, c.node_b, c.node_a, (0.0,) * 4, (0.0, 0.0), c.theta_ref, c.row, c.signal)
+            else:  # distance: the reference length, or a length signal
+                add(K.DISTANCE, c.node_b, c.node_a, (*c.offset_b, *c.offset_a), c.ground_point,
+                    c.theta_ref if c.signal is None else 0.0, c.row, c.signal)
+        for _, nb, db, na, d_guide, n_local, ref, row in self.sliders:
+            add(K.PROJECTION, nb, na, (*db, *d_guide), n_local, 0.0, row)
+            add(K.ROTATION, nb, na, (0.0,) * 4, (0.0, 0.0), ref, row + 1)
+        for k, row, e_local, s0, sig in self.slider_drives:
+            _, nb, db, na, d_guide, _, _, _ = self.sliders[k]
+            add(K.PROJECTION, nb, na, (*db, *d_guide), e_local, s0, row, sig)
+        self.con_kind = np.asarray(kind, dtype=np.int64)
+        self.con_nodes = np.asarray(nodes, dtype=np.int64).reshape(-1, 2)
+        self.con_offs = np.asarray(offs, dtype=float).reshape(-1, 4)
+        self.con_vecs = np.asarray(vecs, dtype=float).reshape(-1, 2)
+        self.con_refs = np.asarray(refs, dtype=float)
+        self.con_rows = np.asarray(rows, dtype=np.int64)
+        self.con_signals = signals
+        n_h = max(K.hessian_capacity(self.con_kind), 1)
+        self._h_buffers = (np.zeros(n_h, dtype=np.int64), np.zeros(n_h, dtype=np.int64), np.zeros(n_h))
+
+    def constraint_targets(self, t: float) -> FloatArray:
+        """The time-dependent part of every constraint table entry at ``t`` (rad, m)."""
+        target = np.zeros(len(self.con_kind))
+        for k, sig in self.con_signals:
+            target[k] = sig(t)[0]
+        return target
+
+    def _constraints(self, q: FloatArray, lam: FloatArray, t: float, hessian: bool
+                     ) -> tuple[FloatArray, FloatArray, int]:
+        """Constraint values, full Jacobian (n_con, n_tan) and the number of Hessian triplets
+        left in ``self._h_buffers`` (with ``hessian``)."""
+        g = np.zeros(self.n_con)
+        G = np.zeros((self.n_con, self.n_tan))
+        hr, hc, hv = self._h_buffers
+        nh = kernels2d.constraints(q, lam, self.con_kind, self.con_nodes, self.con_offs, self.con_vecs, self.con_refs,
+                                   self.con_rows, self.constraint_targets(t), g, G, hr, hc, hv, hessian)
+        return g, G, int(nh)
 
     # ---- anchors ---------------------------------------------------------------------------
     def anchor(self, a: Anchor) -> tuple[int, tuple[float, float]]:
@@ -378,54 +434,9 @@ class System2D:
                 C = np.bincount(self._kidx, weights=Ce.ravel(), minlength=(nf + 1) ** 2).reshape(nf + 1, nf + 1)[:nf, :nf]  # type: ignore[assignment]
         return F, K, C
 
-    def _slider_terms(self, q: FloatArray, k: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Point of b, guide point, guide normal and d(normal)/d(theta_a) of slider ``k``."""
-        _, nb, db, na, d_guide, n_local, _, _ = self.sliders[k]
-        pb = self._pt(q, nb, db)
-        if na < 0:
-            return pb, d_guide, n_local, np.zeros(2)
-        tha = q[3 * na + 2]
-        ca, sa = math.cos(tha), math.sin(tha)
-        R = np.array([[ca, -sa], [sa, ca]])
-        dR = np.array([[-sa, -ca], [ca, -sa]])
-        return pb, q[3 * na: 3 * na + 2] + R @ d_guide, R @ n_local, dR @ n_local
-
-    def _guide_axis(self, q: FloatArray, k: int, e_local: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Direction of slider ``k``'s guide and its derivative with respect to theta_a."""
-        na = self.sliders[k][3]
-        if na < 0:
-            return e_local, np.zeros(2)
-        tha = q[3 * na + 2]
-        ca, sa = math.cos(tha), math.sin(tha)
-        return (np.array([ca * e_local[0] - sa * e_local[1], sa * e_local[0] + ca * e_local[1]]),
-                np.array([-sa * e_local[0] - ca * e_local[1], ca * e_local[0] - sa * e_local[1]]))
-
-    def constraint_values(self, q: FloatArray, t: float, *, skip_pins: bool = False) -> FloatArray:
-        """Constraint values (n_con,); ``skip_pins`` leaves the pin rows zero (`kernels2d.pins` fills them)."""
-        g = np.zeros(self.n_con)
-        for k, (_, nb, _, na, _, _, ref, row) in enumerate(self.sliders):
-            pb, ga, n, _ = self._slider_terms(q, k)
-            g[row] = float(n @ (pb - ga))
-            g[row + 1] = q[3 * nb + 2] - (q[3 * na + 2] if na >= 0 else 0.0) - ref
-        for k, row, e_local, s0, sig in self.slider_drives:
-            pb, ga, _, _ = self._slider_terms(q, k)
-            g[row] = float(self._guide_axis(q, k, e_local)[0] @ (pb - ga)) - s0 - sig(t)[0]
-        for c in self.cons:
-            if c.kind == "position":
-                if skip_pins:
-                    continue
-                pb = self._pt(q, c.node_b, c.offset_b)
-                pa = self._pt(q, c.node_a, c.offset_a) if c.node_a >= 0 else np.asarray(c.ground_point)
-                g[c.row: c.row + 2] = pb - pa
-            elif c.kind == "distance":
-                d = self._pt(q, c.node_b, c.offset_b) - (self._pt(q, c.node_a, c.offset_a) if c.node_a >= 0
-                                                         else np.asarray(c.ground_point))
-                length = c.signal(t)[0] if c.signal is not None else c.theta_ref
-                g[c.row] = float(np.hypot(d[0], d[1])) - length
-            else:
-                phi = c.signal(t)[0] if c.signal is not None else 0.0
-                g[c.row] = q[3 * c.node_b + 2] - q[3 * c.node_a + 2] - c.theta_ref - phi
-        return g
+    def constraint_values(self, q: FloatArray, t: float) -> FloatArray:
+        """Constraint values (n_con,) at time ``t`` (s)."""
+        return self._constraints(q, np.zeros(self.n_con), t, False)[0]
 
     def _pt(self, q: FloatArray, node: int, d: tuple[float, float]) -> FloatArray:
         th = q[3 * node + 2]
@@ -497,75 +508,20 @@ class System2D:
         ix = np.ix_(self.free, self.free)
         return F, (K[ix] if K is not None else None), (C[ix] if C is not None else None), forces
 
-    def constraint_jacobian_full(self, q: FloatArray, *, skip_pins: bool = False) -> FloatArray:
-        """Constraint Jacobian (n_con, n_tan); ``skip_pins`` as in `constraint_values`."""
-        G = np.zeros((self.n_con, self.n_tan))
-        for k, (_, nb, db, na, d_guide, _, _, row) in enumerate(self.sliders):
-            pb, ga, n, dn = self._slider_terms(q, k)
-            thb = q[3 * nb + 2]
-            cb, sb = math.cos(thb), math.sin(thb)
-            G[row, 3 * nb: 3 * nb + 2] = n
-            G[row, 3 * nb + 2] = float(n @ np.array([-sb * db[0] - cb * db[1], cb * db[0] - sb * db[1]]))
-            G[row + 1, 3 * nb + 2] = 1.0
-            if na >= 0:
-                tha = q[3 * na + 2]
-                ca, sa = math.cos(tha), math.sin(tha)
-                dga = np.array([-sa * d_guide[0] - ca * d_guide[1], ca * d_guide[0] - sa * d_guide[1]])
-                G[row, 3 * na: 3 * na + 2] = -n
-                G[row, 3 * na + 2] = float(dn @ (pb - ga)) - float(n @ dga)
-                G[row + 1, 3 * na + 2] = -1.0
-        for k, row, e_local, _, _ in self.slider_drives:
-            _, nb, db, na, d_guide, _, _, _ = self.sliders[k]
-            pb, ga, _, _ = self._slider_terms(q, k)
-            e, de = self._guide_axis(q, k, e_local)
-            thb = q[3 * nb + 2]
-            cb, sb = math.cos(thb), math.sin(thb)
-            G[row, 3 * nb: 3 * nb + 2] = e
-            G[row, 3 * nb + 2] = float(e @ np.array([-sb * db[0] - cb * db[1], cb * db[0] - sb * db[1]]))
-            if na >= 0:
-                tha = q[3 * na + 2]
-                ca, sa = math.cos(tha), math.sin(tha)
-                dga = np.array([-sa * d_guide[0] - ca * d_guide[1], ca * d_guide[0] - sa * d_guide[1]])
-                G[row, 3 * na: 3 * na + 2] = -e
-                G[row, 3 * na + 2] = float(de @ (pb - ga)) - float(e @ dga)
-        for c in self.cons:
-            if c.kind == "position":
-                if skip_pins:
-                    continue
-                for node, d, sign in ((c.node_b, c.offset_b, 1.0), (c.node_a, c.offset_a, -1.0)):
-                    if node < 0:
-                        continue
-                    th = q[3 * node + 2]
-                    cth, sth = math.cos(th), math.sin(th)
-                    G[c.row, 3 * node] += sign
-                    G[c.row + 1, 3 * node + 1] += sign
-                    G[c.row, 3 * node + 2] += sign * (-sth * d[0] - cth * d[1])
-                    G[c.row + 1, 3 * node + 2] += sign * (cth * d[0] - sth * d[1])
-            elif c.kind == "distance":
-                G[c.row] += self._line(q, c.node_b, c.offset_b, c.node_a, c.offset_a, c.ground_point)[2]
-            else:
-                G[c.row, 3 * c.node_b + 2] += 1.0
-                G[c.row, 3 * c.node_a + 2] -= 1.0
-        return G
+    def constraint_jacobian_full(self, q: FloatArray) -> FloatArray:
+        """Constraint Jacobian (n_con, n_tan)."""
+        return self._constraints(q, np.zeros(self.n_con), 0.0, False)[1]
 
     def constraint_jacobian(self, q: FloatArray) -> FloatArray:
         return self.constraint_jacobian_full(q)[:, self.free]
 
     def _constraint_hessian(self, q: FloatArray, lam: FloatArray) -> FloatArray:
         """d(G^T lam)/dq on the free DOFs."""
-        H = np.zeros((self.n_tan, self.n_tan))
-        for c in self.cons:
-            if c.kind != "position":
-                continue
-            for node, d, sign in ((c.node_b, c.offset_b, 1.0), (c.node_a, c.offset_a, -1.0)):
-                if node < 0 or not any(d):
-                    continue
-                th = q[3 * node + 2]
-                cth, sth = math.cos(th), math.sin(th)
-                # d2(R d)/dtheta2 = -R d
-                H[3 * node + 2, 3 * node + 2] += sign * (lam[c.row] * -(cth * d[0] - sth * d[1])
-                                                         + lam[c.row + 1] * -(sth * d[0] + cth * d[1]))
-        return H[np.ix_(self.free, self.free)]
+        nf = len(self.free)
+        _, _, nh = self._constraints(q, lam, 0.0, True)
+        H = np.zeros((nf + 1, nf + 1))
+        kernels2d.scatter_triplets(H, self.free_map, *self._h_buffers, nh)
+        return H[:nf, :nf]
 
     def constraint_acceleration_rhs(self, q: FloatArray, v: FloatArray, t: float) -> FloatArray:
         """Right side ``G vdot = rhs`` of the constraints differentiated twice in time."""
@@ -681,19 +637,16 @@ class System2D:
                 C = Cm if C is None else C + Cm
         g = np.zeros(0)
         if self.n_con:
-            p = self._pin_data
-            others = self._non_pin_constraints
-            g = self.constraint_values(q, t, skip_pins=True) if others else np.zeros(self.n_con)
-            G = self.constraint_jacobian_full(q, skip_pins=True) if others else np.zeros((self.n_con, n))
-            hdiag = np.zeros(nf + 1)
-            kernels2d.pins(q, lam, p[0], p[1], p[2], p[3], p[4], p[5], g, G, self.free_map, hdiag, tangent)
+            g, G, nh = self._constraints(q, lam, t, tangent)
             r += G.T @ lam
             G_free = G[:, self.free]
-            if tangent:
+            if tangent and nh:
                 if Kb is not None:
-                    Kb[np.arange(nf), np.arange(nf)] += hdiag[:nf]
+                    kernels2d.scatter_triplets(Kb, self.free_map, *self._h_buffers, nh)
                 elif Ksp is not None:
-                    Ksp = Ksp + sp.diags(hdiag[:nf], format="csr")
+                    hr, hc, hv = self._h_buffers
+                    Hs = sp.csr_matrix((hv[:nh], (self.free_map[hr[:nh]], self.free_map[hc[:nh]])), shape=(nf + 1, nf + 1))
+                    Ksp = Ksp + Hs[:nf, :nf]
         else:
             G_free = np.zeros((0, nf))
         K: FloatArray | sp.csr_matrix | None = Kb[:nf, :nf] if Kb is not None else Ksp
