@@ -150,6 +150,11 @@ def test_2d_models_refuse_lambda_tol_and_honour_reuse_steps():
     link = flexdyn.load(EXAMPLES / "single_link.toml").description
     with pytest.raises(ModelError, match=r"option lambda_tol = 0.001 \(relative\) applies to 3D models only"):
         simulate(link, t_end=0.01, dt=1e-3, lambda_tol=1e-3)
+    # the 3D default given explicitly is refused too: a set option is never silently ignored
+    from flexdyn.nonlinear.options import LAMBDA_TOL_3D
+
+    with pytest.raises(ModelError, match=r"option lambda_tol = .* applies to 3D models only"):
+        simulate(link, t_end=0.01, dt=1e-3, lambda_tol=LAMBDA_TOL_3D)
     # reuse_steps reaches the 2D integrator: 1 refreshes the iteration matrix at every step
     every_step = simulate(link, t_end=0.01, dt=1e-3, reuse_steps=1)
     reused = simulate(link, t_end=0.01, dt=1e-3, reuse_steps=8)

@@ -61,7 +61,8 @@ class NonlinearOptions:
         longest beam for translations, 1 rad for rotations).
     lambda_tol
         3D engine: ... and every multiplier increment below ``lambda_tol`` times the largest
-        (a 2D model refuses a value other than the default: its Newton has no such test).
+        (None: `LAMBDA_TOL_3D`; a 2D model refuses any value, the default's too: its Newton has
+        no such test).
     max_iterations
         Newton iterations per step before the step is halved (None: 12 in 2D, 20 in 3D, where
         the rotation updates converge more slowly at the first step of a halving).
@@ -82,7 +83,7 @@ class NonlinearOptions:
     flexible: str | tuple[str, ...] = "all"
     damping_ratio: float = 0.0
     newton_tol: float = 1e-8
-    lambda_tol: float = LAMBDA_TOL_3D
+    lambda_tol: float | None = None
     max_iterations: int | None = None
     max_halvings: int = 8
     reuse_steps: int = 4
@@ -102,7 +103,8 @@ class NonlinearOptions:
             raise ModelError(f"nonlinear: option damping_ratio = {self.damping_ratio!r} must lie in [0, 1) "
                              "(under-critical)")
         check_number("nonlinear", "newton_tol", self.newton_tol, "(relative)", minimum=0.0, strict_minimum=True)
-        check_number("nonlinear", "lambda_tol", self.lambda_tol, "(relative)", minimum=0.0, strict_minimum=True)
+        check_number("nonlinear", "lambda_tol", self.lambda_tol, "(relative)", minimum=0.0, strict_minimum=True,
+                     optional=True)
         check_number("nonlinear", "max_iterations", self.max_iterations, "iterations", minimum=1, integer=True,
                      optional=True)
         check_number("nonlinear", "max_halvings", self.max_halvings, "halvings", minimum=0, integer=True)
@@ -146,8 +148,8 @@ class NonlinearOptions:
         }
         out["reuse_steps"] = self.reuse_steps  # both integrators reuse the factorised matrix alike
         if dim == 3:
-            out["lambda_tol"] = self.lambda_tol
-        elif self.lambda_tol != LAMBDA_TOL_3D:
+            out["lambda_tol"] = LAMBDA_TOL_3D if self.lambda_tol is None else self.lambda_tol
+        elif self.lambda_tol is not None:
             # the 2D Newton stops on the DOF increments alone; a tolerance it cannot honour is refused
             raise ModelError(f"nonlinear: option lambda_tol = {self.lambda_tol!r} (relative) applies to 3D models "
                              "only (the 2D engine converges on the DOF increments, newton_tol); leave it unset "
