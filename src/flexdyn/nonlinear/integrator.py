@@ -132,6 +132,20 @@ class StepProblem(Protocol):
     def describe(self, i: int) -> str: ...
 
 
+class BatchSteps(Protocol):
+    """Takes many steps of `_step` at once (compiled): ``run(ga, state, times, record, newton,
+    stats)`` returns the number of steps taken (fewer than ``len(times)`` when one failed, which
+    `integrate` then takes itself), the new state and the (t, q, v, vdot, lam) of the steps
+    flagged in ``record``."""
+
+    def run(self, ga: GeneralizedAlpha, state: _State, times: FloatArray, record: NDArray[np.bool_],
+            newton: NewtonSettings, stats: SolverStats) -> tuple[int, _State, list[tuple[float, Any, FloatArray, FloatArray, FloatArray]]]: ...
+
+
+# steps per compiled batch (`BatchSteps`): its signal tables and recorded states stay small
+BATCH_STEPS = 2000
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GeneralizedAlpha:
     """Coefficients of the generalized-alpha scheme for a spectral radius ``rho_inf`` in [0, 1]."""
@@ -282,9 +296,11 @@ def integrate(
     callback: Callable[[float, Any, FloatArray], None] | None = None,
     progress: bool = False,
     label: str = "nonlinear",
+    batch_steps: BatchSteps | None = None,
 ) -> Trajectory:
     """Integrate ``problem`` from ``t0`` to ``t_end`` (s) with the nominal step ``dt`` (s),
-    recording every ``output_every``-th step (and the first and last)."""
+    recording every ``output_every``-th step (and the first and last). ``batch_steps`` (without
+    a ``callback``) takes the steps in compiled batches (`flexdyn.nonlinear.stepper2d`)."""
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"time step dt = {dt!r} s must be positive")
     if not (math.isfinite(t_end) and t_end > t0):
@@ -303,8 +319,30 @@ def integrate(
     times, qs, vs, vds, lams = [t0], [state.q], [state.v], [state.vdot], [state.lam]
     # one BLAS thread: multithreaded LAPACK on these small matrices spins on a busy machine
     # (the percussion arm: 22 s CPU for 1.5 s of work with the default threads)
+    batch = batch_steps if callback is None else None
     with threadpool_limits(1, "blas"), progress_bar(n_steps, label, enabled=progress) as advance:
-        for k in range(1, n_steps + 1):
+        k = 1
+        while k <= n_steps:
+            if batch is not None:
+                # a compiled batch of steps (`BatchSteps`); a step it cannot take is taken below
+                ks = np.arange(k, min(n_steps, k + BATCH_STEPS - 1) + 1)
+                t_batch = np.where(ks == n_steps, t_end, t0 + ks * dt)
+                record = (ks % output_every == 0) | (ks == n_steps)
+                done, state, recs = batch.run(ga, state, t_batch, record, newton, stats)
+                for t_r, q_r, v_r, vd_r, lam_r in recs:
+                    times.append(t_r)
+                    qs.append(q_r)
+                    vs.append(v_r)
+                    vds.append(vd_r)
+                    lams.append(lam_r)
+                for _ in range(done):
+                    advance()
+                k += done
+                cache.lu = None
+                if done == len(ks):
+                    continue
+            if k > n_steps:
+                break
             t_next = t_end if k == n_steps else t0 + k * dt
             state = _advance(problem, ga, state, t_next, newton, stats, k, 0, cache)
             if callback is not None:
@@ -316,6 +354,7 @@ def integrate(
                 vds.append(state.vdot)
                 lams.append(state.lam)
             advance()
+            k += 1
     stats.wall_time_s = _time.perf_counter() - wall0
     stats.message = f"{stats.steps} steps, {stats.newton_iterations} Newton iterations"
     return Trajectory(
@@ -523,8 +562,10 @@ def simulate_problem(
         When a step still fails after ``max_halvings`` halvings.
     """
     view = _PlanarView(problem)
+    batch_factory = getattr(problem, "batch_stepper", None)
+    batch = batch_factory() if batch_factory is not None else None
     settings = NewtonSettings(tol=newton_tol, min_iterations=2, max_iterations=max_iterations,
                               max_halvings=max_halvings, reuse_steps=max(0, int(reuse_steps)),
                               modified_tol_factor=MODIFIED_TOL_FACTOR_2D, discard_poor=True)
     return integrate(view, t_end=t_end, dt=dt, rho_inf=rho_inf, t0=t0, initial_state=problem.initial_state(),
-                     newton=settings, output_every=output_every, progress=progress)
+                     newton=settings, output_every=output_every, progress=progress, batch_steps=batch)

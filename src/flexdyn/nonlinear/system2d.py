@@ -330,6 +330,15 @@ class System2D:
                                    self.con_rows, self.constraint_targets(t), g, G, hr, hc, hv, hessian)
         return g, G, int(nh)
 
+    def batch_stepper(self) -> Any:
+        """Compiled batches of time steps (`flexdyn.nonlinear.stepper2d`), or ``None`` for a
+        model with material damping or compliant cylinders (the Python step takes those)."""
+        if self.model.rayleigh_beta > 0 or self.springs or not self.use_compiled_steps:
+            return None
+        from flexdyn.nonlinear.stepper2d import CompiledSteps2D  # its module imports the integrator
+
+        return CompiledSteps2D(self)
+
     # ---- anchors ---------------------------------------------------------------------------
     def anchor(self, a: Anchor) -> tuple[int, tuple[float, float]]:
         """Node index and body-frame offset (m) of an anchor."""
@@ -372,6 +381,7 @@ class System2D:
 
     # ---- MechanicalProblem -----------------------------------------------------------------
     initial_velocity: FloatArray | None = None  # (n_tan,) set before integrating to start moving
+    use_compiled_steps: bool = True  # False: every step in Python (`integrator._step`), for checks
     rigid_acceleration0: FloatArray | None = None  # (n_tan,) rigid-motion accelerations at the start (method.py)
 
     def initial_state(self) -> tuple[FloatArray, FloatArray]:
