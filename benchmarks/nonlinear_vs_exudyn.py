@@ -52,7 +52,9 @@ def midpoint_deflection(pa: np.ndarray, pm: np.ndarray, pb: np.ndarray) -> np.nd
 
 
 # ---- flexdyn ------------------------------------------------------------------------------------
-def flexdyn_run(family: str, n_el: int, dt: float) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def flexdyn_run(family: str, n_el: int, dt: float, reuse_steps: int = 4) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """flexdyn's run: its default modified Newton (a factorised matrix serves up to 4 steps,
+    refreshed when an iteration contracts poorly), or full Newton with ``reuse_steps = 0``."""
     if family == "slider-crank":
         sc = SliderCrank()
         system = build_system(slider_crank_flexdyn(sc, n_el))
@@ -62,7 +64,7 @@ def flexdyn_run(family: str, n_el: int, dt: float) -> tuple[np.ndarray, np.ndarr
         fb = FourBar()
         system = build_system(fourbar_flexdyn(fb, n_el))
         beam, t_end = "coupler", fb.t_end
-    traj = simulate_problem(system, t_end=t_end, dt=dt, rho_inf=RHO_INF)
+    traj = simulate_problem(system, t_end=t_end, dt=dt, rho_inf=RHO_INF, reuse_steps=reuse_steps)
     q = np.asarray(traj.q)
     nodes = system.beam_nodes[beam]
     pts = [q[:, 3 * k: 3 * k + 2] for k in (nodes[0], nodes[len(nodes) // 2], nodes[-1])]
@@ -210,11 +212,13 @@ def family(name: str, repeats: int, quick: bool) -> None:
         n_ref, dt_ref = 4 * n_el, dt / 2
         w_ref_t, w_ref, _ = exudyn_run(name, n_ref, dt_ref)
         ref = (w_ref_t, w_ref, f"Exudyn, {n_ref} elements, h = {dt_ref:g} s")
-    t_fx, t_ex, t_exm = [], [], []
-    out_fx = out_ex = out_exm = None
+    t_fx, t_fxf, t_ex, t_exm = [], [], [], []
+    out_fx = out_fxf = out_ex = out_exm = None
     for _ in range(repeats):  # interleaved: both codes see the same machine load
         t, out_fx = _timed(lambda: flexdyn_run(name, n_el, dt))
         t_fx.append(t)
+        t, out_fxf = _timed(lambda: flexdyn_run(name, n_el, dt, reuse_steps=0))
+        t_fxf.append(t)
         if have_exu:
             t, out_ex = _timed(lambda: exudyn_run(name, n_el, dt))
             t_ex.append(t)
@@ -224,7 +228,9 @@ def family(name: str, repeats: int, quick: bool) -> None:
     tf, wf, info = out_fx
     amp = float(np.abs(wf).max())
     print(f"midpoint deflection: max |w| = {amp * 1e3:.4f} mm (flexdyn)")
-    rows = [("flexdyn", t_fx, wf, tf, info)]
+    assert out_fxf is not None
+    rows = [("flexdyn (modified Newton, default)", t_fx, wf, tf, info),
+            ("flexdyn (full Newton)", t_fxf, out_fxf[1], out_fxf[0], out_fxf[2])]
     if have_exu:
         assert out_ex is not None and out_exm is not None
         rows.append(("Exudyn (full Newton)", t_ex, out_ex[1], out_ex[0], {}))
@@ -245,10 +251,11 @@ def family(name: str, repeats: int, quick: bool) -> None:
     if have_exu:
         assert out_ex is not None
         med = {k: (statistics.median(x[0] for x in v), statistics.median(x[1] for x in v))
-               for k, v in (("fx", t_fx), ("ex", t_ex), ("exm", t_exm))}
-        print(f"\nratios flexdyn / Exudyn, wall (CPU): against full Newton {med['fx'][0] / med['ex'][0]:.2f} "
-              f"({med['fx'][1] / med['ex'][1]:.2f}), against modified Newton {med['fx'][0] / med['exm'][0]:.2f} "
-              f"({med['fx'][1] / med['exm'][1]:.2f})")
+               for k, v in (("fx", t_fx), ("fxf", t_fxf), ("ex", t_ex), ("exm", t_exm))}
+        print(f"\nratios flexdyn / Exudyn, wall (CPU), like with like: modified Newton "
+              f"{med['fx'][0] / med['exm'][0]:.2f} ({med['fx'][1] / med['exm'][1]:.2f}), full Newton "
+              f"{med['fxf'][0] / med['ex'][0]:.2f} ({med['fxf'][1] / med['ex'][1]:.2f}); flexdyn's default against "
+              f"Exudyn's full Newton {med['fx'][0] / med['ex'][0]:.2f} ({med['fx'][1] / med['ex'][1]:.2f})")
         ratio = med["fx"][0] / min(med["ex"][0], med["exm"][0])
         same = float(np.abs(np.interp(tf, out_ex[0], out_ex[1]) - wf).max())  # type: ignore[index]
         print(f"ratio flexdyn / best Exudyn (wall) = {ratio:.2f}; flexdyn vs Exudyn at the same resolution: "
