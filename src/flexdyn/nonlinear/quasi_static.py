@@ -1,6 +1,12 @@
-"""Static states of a discretised planar system (`System2D`): the start, the static path, the
-lowest frequency.
+"""The one static solver of the nonlinear engines (2D and 3D), and the static states of a planar
+system: the start, the static path, the lowest frequency.
 
+``solve_equilibrium``   Newton on ``r(q, lam) = 0``, ``g(q, t) = 0`` with the load raised in equal
+                        increments; the engine supplies a `StaticProblem` (how a configuration is
+                        updated: vector add in 2D, ``q o exp(dq)`` on the rotation group in 3D; how
+                        the saddle-point system is solved: dense LU in 2D, sparse LU in 3D; how a
+                        residual row is named in a diagnosis). Returns a `StaticState` ``(q, lam)``.
+``static_newton``       one increment on a planar system (`System2D`)
 ``quasi_static_start``  deform the start configuration to static equilibrium (at rest under
                         gravity and the loads; optionally with the rigid motion's inertia forces)
 ``static_path``         static equilibrium at given times along the prescribed motion (the sag the
@@ -11,7 +17,7 @@ lowest frequency.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,58 +28,153 @@ from flexdyn.fem.modal import constrained_modes
 FloatArray = NDArray[np.float64]
 
 
-def static_newton(system: Any, q: FloatArray, lam: FloatArray, t: float, *, extra_force: FloatArray | None = None,
-                  factor: float = 1.0, max_step: float | None = None, tol: float = 1e-10, max_iterations: int = 30,
-                  step: int | None = None) -> tuple[FloatArray, FloatArray]:
-    """Newton on ``F_int(q) + G^T lam - factor f_ext(t) + extra_force = 0``, ``g(q, t) = 0`` from
-    ``(q, lam)`` (the prescribed DOFs set to their values at ``t``); returns ``(q, lam)``. The one
-    static Newton of the 2D engine (the start, the static path, `solve_static`'s load steps).
+class StaticState(NamedTuple):
+    """A static equilibrium: configuration ``q`` (the engine's type) and multipliers ``lam``."""
 
-    Converged when every free DOF's increment is below ``tol`` of its scale. ``max_step`` limits
-    an increment to that many scales (rad, or beam lengths: a damped Newton, so that a linear
-    predictor cannot throw a stiff beam far outside its convergence basin).
+    q: Any
+    lam: FloatArray
+
+
+class StaticProblem(Protocol):
+    """What `solve_equilibrium` needs from an engine.
+
+    ``scale`` (n,) is the scale of each unknown (m or rad: convergence and step limits are
+    relative to it). ``linearise`` returns the residual ``r`` (n,) including ``G^T lam``, the
+    constraint values ``g`` (m,), the tangent ``K`` (n, n) and the constraint Jacobian ``G``
+    (m, n). ``update`` applies an increment of the unknowns. ``solve`` solves
+    ``[[K, G^T], [G, 0]] x = rhs`` and raises `np.linalg.LinAlgError` (or returns non-finite
+    values) when the tangent is singular. ``describe`` names row ``i`` of ``[r; g]``.
+    ``singular_hint`` says what a singular tangent means for this engine's models.
+    """
+
+    scale: FloatArray
+    singular_hint: str
+
+    def linearise(self, q: Any, lam: FloatArray, t: float, factor: float) -> tuple[FloatArray, FloatArray, Any, Any]: ...
+
+    def update(self, q: Any, dx: FloatArray) -> Any: ...
+
+    def solve(self, K: Any, G: Any, rhs: FloatArray) -> FloatArray: ...
+
+    def describe(self, i: int) -> str: ...
+
+
+def saddle_matrix(K: FloatArray, G: FloatArray | None) -> FloatArray:
+    """The dense saddle-point matrix ``[[K, G^T], [G, 0]]`` (``K`` alone without constraints)."""
+    if G is None or G.shape[0] == 0:
+        return K
+    n, m = K.shape[0], G.shape[0]
+    A = np.zeros((n + m, n + m))
+    A[:n, :n] = K
+    A[:n, n:] = G.T
+    A[n:, :n] = G
+    return A
+
+
+def solve_equilibrium(problem: StaticProblem, q: Any, lam: FloatArray, t: float, *, n_increments: int = 1,
+                      max_step: float | None = None, tol: float = 1e-10, max_iterations: int = 30,
+                      step: int | None = None) -> StaticState:
+    """Static equilibrium of ``problem`` at time ``t`` from ``(q, lam)``: the load factor raised
+    to 1 in ``n_increments`` equal steps, Newton on each.
+
+    An increment has converged when every unknown's Newton increment is below ``tol`` of its
+    scale. ``max_step`` limits an increment to that many scales (rad, or beam lengths: a damped
+    Newton, so that a linear predictor cannot throw a stiff beam far outside its convergence
+    basin). A failure is reported at step ``step`` (default: the increment's number).
 
     Raises
     ------
     SolverError
-        For a singular tangent (a mechanism without support) or no convergence; names the load
-        factor, residual and the DOF or constraint of the largest residual.
+        For a singular tangent or no convergence: names the time, step, load factor, residual,
+        the DOF or joint of the largest residual and what to try.
     """
-    q = q.copy()
-    nf, m = len(system.free), system.n_con
-    zero = np.zeros(system.n_tan)
-    system.impose(q, zero.copy(), zero.copy(), t)
-    rhs = np.zeros(nf + m)
+    for k in range(1, n_increments + 1):
+        q, lam = _newton(problem, q, lam, t, k / n_increments, max_step, tol, max_iterations,
+                         k if step is None else step)
+    return StaticState(q, lam)
+
+
+def _newton(problem: StaticProblem, q: Any, lam: FloatArray, t: float, factor: float, max_step: float | None,
+            tol: float, max_iterations: int, step: int | None) -> tuple[Any, FloatArray]:
+    n = len(problem.scale)
+    rhs = np.zeros(n + len(lam))
     for _ in range(max_iterations):
-        r, g, K = system.static_residual(q, lam, t, factor)
-        if extra_force is not None:
-            r = r + extra_force[system.free]
-        if m:
-            G = system.constraint_jacobian(q)
-            A = np.zeros((nf + m, nf + m))
-            A[:nf, :nf] = K
-            A[:nf, nf:] = G.T
-            A[nf:, :nf] = G
-            rhs = -np.concatenate((r, g))
-        else:
-            A, rhs = K, -r
+        r, g, K, G = problem.linearise(q, lam, t, factor)
+        rhs = -np.concatenate((r, g))
         try:
-            sol = np.linalg.solve(A, rhs)
-        except np.linalg.LinAlgError:
-            raise SolverError("singular static tangent (a mechanism without support?)", time=t, step=step,
-                              residual=float(np.linalg.norm(rhs))) from None
-        err = float(np.max(np.abs(sol[:nf]) / system.dof_scale[system.free]))
+            sol = problem.solve(K, G, rhs)
+            if not np.all(np.isfinite(sol)):
+                raise np.linalg.LinAlgError("non-finite solution")
+        except (np.linalg.LinAlgError, RuntimeError):
+            raise SolverError(f"singular static tangent at load factor {factor:.3g}: {problem.singular_hint}",
+                              time=t, step=step, residual=float(np.linalg.norm(rhs)),
+                              where=(_worst_row(problem, rhs),)) from None
+        err = float(np.max(np.abs(sol[:n]) / problem.scale))
         damp = min(1.0, max_step / err) if max_step is not None and err > 0 else 1.0
-        q[system.free] += damp * sol[:nf]
-        lam = lam + damp * sol[nf:]
+        q = problem.update(q, damp * sol[:n])
+        lam = lam + damp * sol[n:]
         if err < tol:
             return q, lam
         if not math.isfinite(err):
             break
-    i = int(np.argmax(np.abs(rhs)))
-    where = system.describe_dof(int(system.free[i])) if i < nf else system.describe_constraint(i - nf)
-    raise SolverError(f"static Newton did not converge at load factor {factor:.3g}", time=t, step=step,
-                      residual=float(np.linalg.norm(rhs)), where=(where,))
+    raise SolverError(f"static Newton did not converge at load factor {factor:.3g} in {max_iterations} iterations "
+                      "(try more load increments or iterations; a load beyond a limit point has no equilibrium)",
+                      time=t, step=step, residual=float(np.linalg.norm(rhs)), where=(_worst_row(problem, rhs),))
+
+
+def _worst_row(problem: StaticProblem, rhs: FloatArray) -> str:
+    return problem.describe(int(np.argmax(np.abs(rhs))))
+
+
+class PlanarStatic:
+    """`StaticProblem` of a `System2D`: the free DOFs are the unknowns (vector add), dense LU;
+    ``extra_force`` (n_tan,) is added to the residual (e.g. d'Alembert forces)."""
+
+    singular_hint = "a mechanism without support?"
+
+    def __init__(self, system: Any, extra_force: FloatArray | None = None) -> None:
+        self.system = system
+        self.extra_force = extra_force
+        self.scale = system.dof_scale[system.free]
+
+    def linearise(self, q: FloatArray, lam: FloatArray, t: float, factor: float
+                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        r, g, K = self.system.static_residual(q, lam, t, factor)
+        if self.extra_force is not None:
+            r = r + self.extra_force[self.system.free]
+        return r, g, K, self.system.constraint_jacobian(q) if self.system.n_con else None
+
+    def update(self, q: FloatArray, dx: FloatArray) -> FloatArray:
+        q = q.copy()
+        q[self.system.free] += dx
+        return q
+
+    def solve(self, K: FloatArray, G: FloatArray | None, rhs: FloatArray) -> FloatArray:
+        return np.asarray(np.linalg.solve(saddle_matrix(K, G), rhs))
+
+    def describe(self, i: int) -> str:
+        nf = len(self.scale)
+        return self.system.describe_dof(int(self.system.free[i])) if i < nf else self.system.describe_constraint(i - nf)
+
+
+def static_newton(system: Any, q: FloatArray, lam: FloatArray, t: float, *, extra_force: FloatArray | None = None,
+                  factor: float = 1.0, max_step: float | None = None, tol: float = 1e-10, max_iterations: int = 30,
+                  step: int | None = None) -> StaticState:
+    """One Newton solve (at load ``factor``) of the planar ``system`` from ``(q, lam)``, the
+    prescribed DOFs set to their values at ``t``: ``F_int(q) + G^T lam - factor f_ext(t) +
+    extra_force = 0``, ``g(q, t) = 0``; see `solve_equilibrium`."""
+    problem, q = planar_problem(system, q, t, extra_force)
+    return StaticState(*_newton(problem, q, lam, t, factor, max_step, tol, max_iterations, step))
+
+
+def planar_problem(system: Any, q: FloatArray, t: float, extra_force: FloatArray | None = None
+                   ) -> tuple[PlanarStatic, FloatArray]:
+    """The `StaticProblem` of the planar ``system`` at ``t`` and a copy of ``q`` with its
+    prescribed DOFs set to their values at ``t``."""
+    zero = np.zeros(system.n_tan)
+    q = q.copy()
+    system.impose(q, zero.copy(), zero.copy(), t)
+    return PlanarStatic(system, extra_force), q
 
 
 def quasi_static_start(system: Any, t0: float, *, inertia: bool = False) -> None:

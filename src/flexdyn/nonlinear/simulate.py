@@ -246,12 +246,10 @@ def solve_static(
         sys3 = build_system(model)
         q3, _ = static_equilibrium(sys3, t=t, n_increments=n_increments, tol=tol, max_iterations=max_iterations)
         return sys3, q3
-    from flexdyn.nonlinear.quasi_static import static_newton
+    from flexdyn.nonlinear.quasi_static import planar_problem, solve_equilibrium
 
     sys_ = build_system(model)
-    q, _ = sys_.initial_state()
-    lam = np.zeros(sys_.n_con)
-    for k in range(1, n_increments + 1):
-        q, lam = static_newton(sys_, q, lam, t, factor=k / n_increments, max_step=0.2, tol=tol,
-                               max_iterations=max_iterations, step=k)
+    problem, q = planar_problem(sys_, sys_.initial_state()[0], t)
+    q, _ = solve_equilibrium(problem, q, np.zeros(sys_.n_con), t, n_increments=n_increments, max_step=0.2, tol=tol,
+                             max_iterations=max_iterations)
     return sys_, q

@@ -28,11 +28,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-from flexdyn.errors import SolverError
 from flexdyn.fem.modal import constrained_modes
 from flexdyn.fem.stress import section_stresses
 from flexdyn.model.flexible import AppliedTorque, FlexibleSystem, PrescribedAngle
 from flexdyn.nonlinear.options import NonlinearOptions
+from flexdyn.nonlinear.quasi_static import StaticState, saddle_matrix, solve_equilibrium
 from flexdyn.nonlinear.simulate import cylinder_signals
 from flexdyn.nonlinear.spatial.integrator3d import Trajectory3D, integrate_system
 from flexdyn.nonlinear.spatial.system3d import Configuration, System3D, interpolate_stations
@@ -50,6 +50,40 @@ __all__ = [
     "System3D",
 ]
 
+class SpatialStatic:
+    """`StaticProblem` of a `System3D` (`flexdyn.nonlinear.quasi_static.solve_equilibrium`): all
+    tangent DOFs are unknowns, updated on the rotation group (``q o exp(dq)``); the saddle-point
+    system is solved by sparse LU."""
+
+    singular_hint = ("a free joint or an unsupported body leaves a mechanism, which has no static "
+                     "equilibrium")
+
+    def __init__(self, system: System3D) -> None:
+        self.system = system
+        self.scale = system.dof_scale
+
+    def linearise(self, q: Configuration, lam: FloatArray, t: float, factor: float
+                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        s = self.system
+        r = s.internal_force(q, None) + s.spring_forces(q, None, t)[0] - factor * s.external_force(q, t)
+        g, G = s.constraints(q, t)
+        return r + G.T @ lam, g, s.stiffness(q) + s.spring_stiffness(q, t), G
+
+    def update(self, q: Configuration, dx: FloatArray) -> Configuration:
+        return self.system.integrate(q, dx)
+
+    def solve(self, K: Any, G: FloatArray, rhs: FloatArray) -> FloatArray:
+        if sp.issparse(K):
+            A = sp.bmat([[K, sp.csr_matrix(G.T)], [sp.csr_matrix(G), None]], format="csc")
+        else:
+            A = saddle_matrix(K, G)
+        return np.asarray(spla.splu(sp.csc_matrix(A)).solve(rhs))
+
+    def describe(self, i: int) -> str:
+        n = len(self.scale)
+        return self.system.describe_dof(i) if i < n else self.system.describe_constraint(i - n)
+
+
 def static_equilibrium(
     model: FlexibleSystem | System3D,
     *,
@@ -57,12 +91,13 @@ def static_equilibrium(
     n_increments: int = 4,
     tol: float = 1e-10,
     max_iterations: int = 40,
-) -> tuple[Configuration, FloatArray]:
+) -> StaticState:
     """Static equilibrium under gravity, loads and applied torques at time ``t``, joints at their
     prescribed angles of time ``t``: ``f_int(q) - f_ext(q, t) + G^T lam = 0``, ``g(q, t) = 0``.
 
-    Newton with the tangent stiffness, the load raised in ``n_increments`` equal steps, each
-    increment limited to 0.2 rad / 0.2 beam lengths. Returns ``(q, lam)``.
+    The engines' one static solver (`flexdyn.nonlinear.quasi_static.solve_equilibrium`): Newton
+    with the tangent stiffness, the load raised in ``n_increments`` equal steps, each increment
+    limited to 0.2 rad / 0.2 beam lengths. Returns ``(q, lam)``.
 
     Raises
     ------
@@ -71,43 +106,8 @@ def static_equilibrium(
         increment does not converge; names the load factor, residual and the DOF or joint row.
     """
     sys_ = model if isinstance(model, System3D) else System3D(model)
-    q, _ = sys_.initial_state()
-    n, m = sys_.n_tan, sys_.n_con
-    lam = np.zeros(m)
-    for k in range(1, n_increments + 1):
-        factor = k / n_increments
-        for it in range(max_iterations):
-            Fs = sys_.spring_forces(q, None, t)[0]
-            r = sys_.internal_force(q, None) + Fs - factor * sys_.external_force(q, t)
-            g, G = sys_.constraints(q, t)
-            rhs = -np.concatenate((r + G.T @ lam, g))
-            K = sys_.stiffness(q) + sys_.spring_stiffness(q, t)
-            A = np.zeros((n + m, n + m))
-            A[:n, :n] = K
-            A[:n, n:] = G.T
-            A[n:, :n] = G
-            try:
-                sol = spla.splu(sp.csc_matrix(A)).solve(rhs)
-                if not np.all(np.isfinite(sol)):
-                    raise RuntimeError("non-finite solution")
-            except RuntimeError:
-                i = int(np.argmax(np.abs(rhs)))
-                where = sys_.describe_dof(i) if i < n else sys_.describe_constraint(i - n)
-                raise SolverError("singular static tangent: a free joint or an unsupported body leaves a "
-                                  "mechanism, which has no static equilibrium", time=t, step=k,
-                                  residual=float(np.linalg.norm(rhs)), where=(where,)) from None
-            err = float(np.max(np.abs(sol[:n]) / sys_.dof_scale))
-            damp = min(1.0, 0.2 / err) if err > 0 else 1.0
-            q = sys_.integrate(q, damp * sol[:n])
-            lam = lam + damp * sol[n:]
-            if err < tol:
-                break
-        else:
-            i = int(np.argmax(np.abs(rhs)))
-            where = sys_.describe_dof(i) if i < n else sys_.describe_constraint(i - n)
-            raise SolverError(f"static Newton did not converge at load factor {factor:.3g}", time=t, step=k,
-                              residual=float(np.linalg.norm(rhs)), where=(where,))
-    return q, lam
+    return solve_equilibrium(SpatialStatic(sys_), sys_.initial_state()[0], np.zeros(sys_.n_con), t,
+                             n_increments=n_increments, max_step=0.2, tol=tol, max_iterations=max_iterations)
 
 
 def simulate_trajectory(
