@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 
 from flexdyn.model.flexible import (
-    AppliedTorque, Anchor, Beam, BeamProperties, DistanceConstraint, FlexibleSystem, Joint, PointLoad,
-    PrescribedAngle, RigidBody, SliderConstraint,
+    AppliedTorque, Anchor, Beam, BeamProperties, DistanceConstraint, FlexibleSystem, Joint, PointLoad, RigidBody,
+    SliderConstraint,
 )
 from flexdyn.model.signals import SineRampSignal, SineSignal
 from flexdyn.nonlinear import banded
 from flexdyn.nonlinear.integrator import simulate_problem
 from flexdyn.nonlinear.system2d import System2D
+from test_nonlinear_kernels2d import _slider_crank  # the same slider-crank
 
 PROPS = BeamProperties(EA=1e7, GAy=3e6, EIz=20.0, rhoA=0.4, rhoIz=1e-7)
 
@@ -46,22 +47,6 @@ def test_banded_lu_solves_like_a_dense_solve() -> None:
     assert np.abs(x - np.linalg.solve(A, b)).max() <= 1e-10 * np.abs(x).max()
     AB2 = np.zeros_like(AB)  # a singular matrix is reported, not divided by zero
     assert banded.band_factor(AB2, n, bw, bw, ipiv) == 1
-
-
-def _slider_crank(n_elements: int) -> FlexibleSystem:
-    return FlexibleSystem(
-        name="slider-crank", dim=2,
-        bodies=(RigidBody(name="crank", mass=0.4, inertia=3e-3, position=(0.0, 0.0)),
-                RigidBody(name="slider", mass=0.08, inertia=1e-6, position=(0.45, 0.0))),
-        beams=(Beam(name="rod", start=(0.15, 0.0), end=(0.45, 0.0), n_elements=n_elements, properties=PROPS),),
-        joints=(
-            Joint(name="O", kind="revolute", b=Anchor(body="crank"),
-                  drive=PrescribedAngle(signal=SineRampSignal(start=0.0, delta=1.0, duration=0.05))),
-            Joint(name="A", kind="revolute", a=Anchor(body="crank", offset=(0.15, 0.0)), b=Anchor(body="rod", end="start")),
-            Joint(name="B", kind="revolute", a=Anchor(body="rod", end="end"), b=Anchor(body="slider")),
-        ),
-        sliders=(SliderConstraint(name="guide", b=Anchor(body="slider"), point=(0.0, 0.0), direction=(1.0, 0.0)),),
-    )
 
 
 def _every_feature() -> FlexibleSystem:
@@ -132,8 +117,8 @@ def test_compiled_steps_follow_the_python_steps(model: FlexibleSystem, t_end: fl
 
 
 def test_a_step_the_compiled_loop_cannot_take_goes_to_the_python_step() -> None:
-    # two Newton iterations at most: some full steps fail and are retried (halved) in Python
-    (tc, calls_c), (tp, _) = _both_paths(_slider_crank(6), 0.03, 4e-4, max_iterations=2)
+    # three Newton iterations at most: some full steps fail and are retried (halved) in Python
+    (tc, calls_c), (tp, _) = _both_paths(_slider_crank(6), 0.03, 4e-4, max_iterations=3)
     assert calls_c > 1  # the Python step took over at least once
     # both converged every (sub)step to the Newton tolerance, on possibly different step
     # sequences (the hand-back retries the full step once with a fresh matrix): the same

@@ -133,6 +133,26 @@ def _assemble(AB: FloatArray, perm: IntArray, bw: int, model: Any, Kvals: FloatA
 
 
 @_jit
+def _configure(q: FloatArray, a_base: FloatArray, dq_base: FloatArray, v_base: FloatArray, vdot1: FloatArray, c: float,
+               hhb: float, hg: float, fixed: IntArray, q_fixed: FloatArray, pres: IntArray, pres_now: FloatArray,
+               a1: FloatArray, q1: FloatArray, v1: FloatArray) -> None:  # pragma: no cover - compiled
+    """The step's configuration and velocity from the accelerations ``vdot1`` (the scheme's
+    update), supports and prescribed angles imposed (`System2D.impose`)."""
+    for i in range(q.shape[0]):
+        a1[i] = a_base[i] + c * vdot1[i]
+        q1[i] = q[i] + dq_base[i] + hhb * a1[i]
+        v1[i] = v_base[i] + hg * a1[i]
+    for k in range(fixed.shape[0]):
+        q1[fixed[k]] = q_fixed[k]
+        v1[fixed[k]] = 0.0
+        vdot1[fixed[k]] = 0.0
+    for k in range(pres.shape[0]):
+        q1[pres[k]] = pres_now[k, 0]
+        v1[pres[k]] = pres_now[k, 1]
+        vdot1[pres[k]] = pres_now[k, 2]
+
+
+@_jit
 def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: FloatArray, q: FloatArray, v: FloatArray,
               vdot: FloatArray, a: FloatArray, lam: FloatArray, vdot_prev: FloatArray, lam_prev: FloatArray,
               AB: FloatArray, ipiv: IntArray, perm: IntArray, scale_u: FloatArray, fixed: IntArray, q_fixed: FloatArray,
@@ -194,18 +214,7 @@ def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: Floa
         full_newton = reuse == 0
         done = False
         for it in range(max_it):
-            for i in range(n):
-                a1[i] = a_base[i] + c * vdot1[i]
-                q1[i] = q[i] + dq_base[i] + hhb * a1[i]
-                v1[i] = v_base[i] + hg * a1[i]
-            for k in range(fixed.shape[0]):
-                q1[fixed[k]] = q_fixed[k]
-                v1[fixed[k]] = 0.0
-                vdot1[fixed[k]] = 0.0
-            for k in range(pres.shape[0]):
-                q1[pres[k]] = pres_vals[j, k, 0]
-                v1[pres[k]] = pres_vals[j, k, 1]
-                vdot1[pres[k]] = pres_vals[j, k, 2]
+            _configure(q, a_base, dq_base, v_base, vdot1, c, hhb, hg, fixed, q_fixed, pres, pres_vals[j], a1, q1, v1)
             need_tangent = not have_lu
             nh = _evaluate(q1, v1, vdot1, lam1, j, model, r, g, G, Kvals, need_tangent)
             counters[0] += 1
@@ -252,18 +261,7 @@ def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: Floa
             for k in range(m):
                 lam1[k] += b[perm[nu + k]]
             if accept:
-                for i in range(n):
-                    a1[i] = a_base[i] + c * vdot1[i]
-                    q1[i] = q[i] + dq_base[i] + hhb * a1[i]
-                    v1[i] = v_base[i] + hg * a1[i]
-                for k in range(fixed.shape[0]):
-                    q1[fixed[k]] = q_fixed[k]
-                    v1[fixed[k]] = 0.0
-                    vdot1[fixed[k]] = 0.0
-                for k in range(pres.shape[0]):
-                    q1[pres[k]] = pres_vals[j, k, 0]
-                    v1[pres[k]] = pres_vals[j, k, 1]
-                    vdot1[pres[k]] = pres_vals[j, k, 2]
+                _configure(q, a_base, dq_base, v_base, vdot1, c, hhb, hg, fixed, q_fixed, pres, pres_vals[j], a1, q1, v1)
                 for i in range(n):
                     a[i] = a_base[i] + c * vdot1[i]
                 vdot_prev[:] = vdot
