@@ -345,8 +345,8 @@ class CompliantCylinder:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SliderConstraint:
-    """A prismatic joint (2D): the point ``b`` stays on a guide line and ``b`` does not rotate
-    relative to the guide's body.
+    """A prismatic joint (2D and 3D): the point ``b`` stays on a guide line and ``b`` does not
+    rotate relative to the guide's body.
 
     The guide passes through ``point`` along ``direction`` (global, in the reference pose) and
     moves with ``a`` (``None`` = ground). ``position`` (a signal, m) drives the slider: the
@@ -362,8 +362,12 @@ class SliderConstraint:
     position: Signal | None = None
 
     def __post_init__(self) -> None:
-        if len(self.direction) != 2 or not all(_finite(v) for v in self.direction) or math.hypot(*self.direction) == 0:
-            raise ModelError(f"slider '{self.name}': direction {self.direction!r} must be a non-zero 2-vector")
+        if (len(self.direction) not in (2, 3) or not all(_finite(v) for v in self.direction)
+                or math.hypot(*self.direction) == 0):
+            raise ModelError(f"slider '{self.name}': direction = {self.direction!r} (1) must be a non-zero finite "
+                             "vector of 2 (2D) or 3 (3D) components")
+        if not all(_finite(v) for v in self.point):
+            raise ModelError(f"slider '{self.name}': point = {self.point!r} m must be finite")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -493,8 +497,10 @@ class FlexibleSystem:
         for sc in self.sliders:
             check_anchor(f"slider '{sc.name}' (b)", sc.b)
             check_anchor(f"slider '{sc.name}' (a)", sc.a)
-            if self.dim != 2:
-                pc.add(f"slider '{sc.name}': only 2D systems support sliders")
+            for key in ("point", "direction"):
+                if len(getattr(sc, key)) != self.dim:
+                    pc.add(f"slider '{sc.name}': {key} = {getattr(sc, key)!r} ({'m' if key == 'point' else '1'}) "
+                           f"must have {self.dim} components in a {self.dim}D system")
         for ld in self.loads:
             check_anchor(f"load '{ld.name}'", ld.at)
             if len(ld.force) != self.dim:

@@ -41,7 +41,7 @@ Example (``examples/single_link.toml``)::
     drive = { type = "torque", signal = { kind = "sine", amplitude = 100, omega = 30 } }
     # drive = { type = "angle", signal = { kind = "cubic", coefficients = [0, 0, 3, -2] } }
 
-    [sliders.guide]              # 2D prismatic joint: b on the line through point along
+    [sliders.guide]              # prismatic joint (2D, 3D): b on the line through point along
     # b = "cart", a = "ground", point = [0, 0], direction = [1, 0]    #   direction (moving with a)
     # position = { kind = "cubic", coefficients = [0, 0, 3, -2] }     # optional drive, m
 

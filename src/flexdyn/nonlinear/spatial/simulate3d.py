@@ -7,6 +7,9 @@
   rotation of ``b`` relative to ``a`` (or ground) about the joint axis since the initial pose;
 - ``joint_torque:<j>`` (N m) of every driven revolute: the applied torque, or for a
   `PrescribedAngle` the torque the drive applies to ``b`` about the axis to follow the signal;
+- ``slider_position:<s>`` (m) and ``slider_velocity:<s>`` (m/s) of every slider: the
+  displacement of ``b`` along the guide since the reference pose; ``slider_force:<s>`` (N) of a
+  driven slider: the force the drive applies to ``b`` along the guide direction;
 - ``point:<output>`` (n_t, 3) m of every `PointOutput`;
 - ``section_force:<probe>`` (n_t, 6) ``[N, Vy, Vz, T, My, Mz]`` (N, N m), ``stress_vm:<probe>``
   and ``stress_normal_max:<probe>`` (Pa, maximum over the section's stress points) of every
@@ -198,6 +201,14 @@ def result_from_trajectory(
         elif isinstance(j.drive, PrescribedAngle):
             signals[f"joint_torque:{j.name}"] = system.drive_torque(qs, traj.lam, traj.time, j.name)
             units[f"joint_torque:{j.name}"] = "N m"
+    for sl in system.sliders:
+        motion = np.array([sl.motion(q.x, q.R, v) for q, v in zip(qs, traj.v)]).reshape(-1, 2)
+        signals[f"slider_position:{sl.name}"], units[f"slider_position:{sl.name}"] = motion[:, 0], "m"
+        signals[f"slider_velocity:{sl.name}"], units[f"slider_velocity:{sl.name}"] = motion[:, 1], "m/s"
+        if sl.signal is not None:
+            # the drive's force on b along the guide (the multipliers act as -G^T lam)
+            signals[f"slider_force:{sl.name}"] = -np.asarray(traj.lam)[:, sl.row + 5]
+            units[f"slider_force:{sl.name}"] = "N"
     for o in model.outputs:
         signals[f"point:{o.name}"], units[f"point:{o.name}"] = system.anchor_positions(qs, o.at), "m"
     fields = None

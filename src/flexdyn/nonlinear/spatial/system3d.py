@@ -31,7 +31,7 @@ from flexdyn.fem.frame3d import local_axes
 from flexdyn.model.flexible import (
     Anchor, AppliedTorque, CompliantCylinder, DistanceConstraint, FlexibleSystem, PrescribedAngle,
 )
-from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d
+from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d, sliders3d
 from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
 from flexdyn.nonlinear.spatial.rotations import cross_rows, exp_so3, hat, right_jacobian
 
@@ -212,6 +212,13 @@ class System3D:
         self.n_joint_rows = self.n_con
         self.n_con += len(self.distances)
         self.distance_rows = {line[0].name: self.n_joint_rows + i for i, line in enumerate(self.distances)}
+        # sliders: rows after the distances (`flexdyn.nonlinear.spatial.sliders3d`)
+        self.sliders: list[sliders3d.Slider3D] = []
+        for sc in model.sliders:
+            slider = sliders3d.make_slider(sc, self._anchor, self.x0, self.R0, self.length_scale, pc)
+            if slider is not None:
+                slider.row, self.n_con = self.n_con, self.n_con + slider.n_rows
+                self.sliders.append(slider)
         pc.raise_if_any()
         self._edofs_flat = self.edofs.ravel()
         rot = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3, 6)[None, :]
@@ -272,8 +279,11 @@ class System3D:
         for jc in self.joints:
             if jc.row <= k < jc.row + jc.n_rows:
                 return f"joint '{jc.name}' ({jc.row_names()[k - jc.row]})"
-        if self.n_joint_rows <= k < self.n_con:
+        if self.n_joint_rows <= k < self.n_joint_rows + len(self.distances):
             return f"distance constraint '{self.distances[k - self.n_joint_rows][0].name}'"
+        for sl in self.sliders:
+            if sl.row <= k < sl.row + sl.n_rows:
+                return f"slider '{sl.name}' ({sl.row_names()[k - sl.row]})"
         return f"constraint row {k}"
 
     # ---- configuration ------------------------------------------------------------------
@@ -398,18 +408,28 @@ class System3D:
     def constraints(self, q: Configuration, t: float) -> tuple[FloatArray, FloatArray]:
         """Values ``g`` (n_con,) and Jacobian ``G`` (n_con, n_tan): the joints, then the distances."""
         g, G = self.joint_set.evaluate(q.x, q.R, t)
-        if not self.distances:
-            return g, G
-        gd, Gd = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
-        return np.concatenate((g, gd)), np.vstack((G, Gd))
+        if self.distances:
+            gd, Gd = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
+            g, G = np.concatenate((g, gd)), np.vstack((G, Gd))
+        if self.sliders:
+            gs, Gs = sliders3d.slider_rows(self.sliders, q.x, q.R, t, self.n_tan)
+            g, G = np.concatenate((g, gs)), np.vstack((G, Gs))
+        return g, G
 
     def constraints_by_joint(self, q: Configuration, t: float) -> tuple[FloatArray, FloatArray]:
         """Same as `constraints`, one joint at a time (a cross-check of the vectorised path)."""
         g = np.zeros(self.n_con)
         G = np.zeros((self.n_con, self.n_tan))
         if self.distances:
-            g[self.n_joint_rows:], G[self.n_joint_rows:] = cylinders3d.distance_rows(
-                self.distances, q.x, q.R, t, self.n_tan)
+            rows = slice(self.n_joint_rows, self.n_joint_rows + len(self.distances))
+            g[rows], G[rows] = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
+        for sl in self.sliders:
+            vals, Ja, Jb = sl.evaluate(q.x, q.R, t)
+            r = slice(sl.row, sl.row + sl.n_rows)
+            g[r] = vals
+            G[r, 6 * sl.node_b: 6 * sl.node_b + 6] += Jb
+            if sl.node_a is not None:
+                G[r, 6 * sl.node_a: 6 * sl.node_a + 6] += Ja
         for jc in self.joints:
             vals, Ja, Jb = jc.evaluate(q.x, q.R, t)
             r = slice(jc.row, jc.row + jc.n_rows)
