@@ -201,14 +201,15 @@ def result_from_trajectory(
         elif isinstance(j.drive, PrescribedAngle):
             signals[f"joint_torque:{j.name}"] = system.drive_torque(qs, traj.lam, traj.time, j.name)
             units[f"joint_torque:{j.name}"] = "N m"
-    for sl in system.sliders:
-        motion = np.array([sl.motion(q.x, q.R, v) for q, v in zip(qs, traj.v)]).reshape(-1, 2)
-        signals[f"slider_position:{sl.name}"], units[f"slider_position:{sl.name}"] = motion[:, 0], "m"
-        signals[f"slider_velocity:{sl.name}"], units[f"slider_velocity:{sl.name}"] = motion[:, 1], "m/s"
-        if sl.signal is not None:
+    for slider in system.sliders:
+        motion = np.array([slider.motion(q.x, q.R, v) for q, v in zip(qs, traj.v)]).reshape(-1, 2)
+        key = slider.name
+        signals[f"slider_position:{key}"], units[f"slider_position:{key}"] = motion[:, 0], "m"
+        signals[f"slider_velocity:{key}"], units[f"slider_velocity:{key}"] = motion[:, 1], "m/s"
+        if slider.signal is not None:
             # the drive's force on b along the guide (the multipliers act as -G^T lam)
-            signals[f"slider_force:{sl.name}"] = -np.asarray(traj.lam)[:, sl.row + 5]
-            units[f"slider_force:{sl.name}"] = "N"
+            signals[f"slider_force:{key}"] = -np.asarray(traj.lam)[:, slider.row + 5]
+            units[f"slider_force:{key}"] = "N"
     for o in model.outputs:
         signals[f"point:{o.name}"], units[f"point:{o.name}"] = system.anchor_positions(qs, o.at), "m"
     fields = None

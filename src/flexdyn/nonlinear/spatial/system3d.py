@@ -421,16 +421,10 @@ class System3D:
         g = np.zeros(self.n_con)
         G = np.zeros((self.n_con, self.n_tan))
         if self.distances:
-            rows = slice(self.n_joint_rows, self.n_joint_rows + len(self.distances))
-            g[rows], G[rows] = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
-        for sl in self.sliders:
-            vals, Ja, Jb = sl.evaluate(q.x, q.R, t)
-            r = slice(sl.row, sl.row + sl.n_rows)
-            g[r] = vals
-            G[r, 6 * sl.node_b: 6 * sl.node_b + 6] += Jb
-            if sl.node_a is not None:
-                G[r, 6 * sl.node_a: 6 * sl.node_a + 6] += Ja
-        for jc in self.joints:
+            dist = slice(self.n_joint_rows, self.n_joint_rows + len(self.distances))
+            g[dist], G[dist] = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
+        rows: list[JointConstraint | sliders3d.Slider3D] = [*self.joints, *self.sliders]
+        for jc in rows:
             vals, Ja, Jb = jc.evaluate(q.x, q.R, t)
             r = slice(jc.row, jc.row + jc.n_rows)
             g[r] = vals
