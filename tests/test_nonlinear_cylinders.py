@@ -20,7 +20,8 @@ from flexdyn.validation.registry import all_cases
 BOOM = Path(__file__).resolve().parents[1] / "examples" / "hydraulic_boom.toml"
 
 
-@pytest.mark.parametrize("name", ["nonlinear-cylinder-oil-spring", "nonlinear-offset-attachment"])
+@pytest.mark.parametrize("name", ["nonlinear-cylinder-oil-spring", "nonlinear-offset-attachment",
+                                  "nonlinear-system-cylinder-geometry"])
 def test_validation_case_passes(name: str) -> None:
     checks = all_cases()[name]()
     assert checks
@@ -133,3 +134,29 @@ def test_distance_constraint_in_3d_matches_2d() -> None:
     f2, f3 = r2["cylinder_force:lift"], r3["cylinder_force:lift"]
     rate = np.abs(np.diff(f2) / np.diff(r2.time)).max()
     assert np.abs(f2 - f3).max() < rate * 1e-3
+
+
+def test_system_cylinder_takes_a_stiffness_or_the_oil_column_not_both() -> None:
+    from flexdyn.model.nonlinear_loader import flexible_system_from_dict
+    from flexdyn.validation.cases_nonlinear_hydraulic import RAM_SYSTEM, oil_column_by_hand
+
+    model, _ = flexible_system_from_dict(RAM_SYSTEM, source="ram")
+    cyl = model.cylinders[0]
+    for length in (1.2, 1.5, 1.9):  # position-dependent, the hand formula to round-off
+        assert abs(cyl.stiffness_at(length) - oil_column_by_hand(length)) <= 1e-12 * oil_column_by_hand(length)
+    data = copy.deepcopy(RAM_SYSTEM)
+    data["cylinders"]["lift"]["count"] = 2  # cylinders in parallel, as in mechanism files
+    assert flexible_system_from_dict(data, source="ram")[0].cylinders[0].stiffness_at(1.5) == pytest.approx(
+        2 * oil_column_by_hand(1.5), rel=1e-12)
+    data = copy.deepcopy(RAM_SYSTEM)
+    data["cylinders"]["lift"]["stiffness"] = "2e7 N/m"
+    with pytest.raises(ModelError, match=r"cylinders.lift.stiffness: give either a constant stiffness or the oil column"):
+        flexible_system_from_dict(data, source="ram")
+    data = copy.deepcopy(RAM_SYSTEM)
+    del data["cylinders"]["lift"]["dead_volume_cap"]
+    with pytest.raises(ModelError, match=r"cap chamber's dead plus hose volume is 0"):
+        flexible_system_from_dict(data, source="ram")
+    data = copy.deepcopy(RAM_SYSTEM)
+    data["cylinders"]["lift"] = {"b": "ram", "ground_point": [0.0, 0.0]}
+    with pytest.raises(ModelError, match=r"cylinders.lift.stiffness"):
+        flexible_system_from_dict(data, source="ram")

@@ -50,6 +50,10 @@ Example (``examples/single_link.toml``)::
 
     [cylinders.lift]             # 2D/3D oil spring in series with the piston: N = k (l - l_p)
     # b = "link.end", ground_point = [1, -1], stiffness = "2e7 N/m", damping = "1e4 N s/m"
+    # or, instead of stiffness, the oil column k(l_p) of mechanism cylinders:
+    # bore = "100 mm", rod = "60 mm", min_length = "1 m", stroke = "1 m", dead_volume_cap = "0.5 l",
+    # dead_volume_rod = "0.5 l", hose_volume_cap, hose_volume_rod, bulk_modulus = "1000 MPa",
+    # model = "two_chamber" | "one_chamber", count = 1
     # length = { kind = "linear", ... }                               # l_p(t); default locked
 
     [loads.push]                 # dead load at an anchor, optional scale signal
@@ -83,6 +87,9 @@ import numpy as np
 
 from flexdyn.errors import ModelError, ProblemCollector
 from flexdyn.model.fields import TableReader, check_names, describe, load_toml
+from flexdyn.model.hydraulics import parse_cylinder
+from flexdyn.model.mechanism import Cylinder
+from flexdyn.model.mechanism_loader import HYDRAULIC_KEYS
 from flexdyn.model.limits import MAX_ELEMENTS, MAX_SAMPLES, check_count, check_memory, check_steps
 from flexdyn.model.library import parse_materials, parse_sections
 from flexdyn.model.flexible import (
@@ -202,21 +209,44 @@ def _line_elements(data: dict[str, Any], dim: int, pc: ProblemCollector
             a = None if a_raw in (None, "ground") else _anchor(a_raw, f + ".a", pc)
             ground = r.vector("ground_point", "length", (dim,), required=a_raw in (None, "ground"))
             length = _signal(r.raw("length"), f + ".length", "length", pc) if r.has("length") else None
-            stiffness = r.quantity("stiffness", "stiffness", positive=True) if kind == "cylinders" else math.nan
+            stiffness: Any = _cylinder_stiffness(cname, table, r, pc) if kind == "cylinders" else math.nan
             damping = r.quantity("damping", "damping", default=0.0, nonnegative=True) if kind == "cylinders" else 0.0
-            r.unknown_keys()
+            r.unknown_keys(HYDRAULIC_KEYS if kind == "cylinders" else ())
             if b is None or (a is None and a_raw not in (None, "ground")):
                 continue
             gp = tuple(ground) if ground is not None and a is None else ()
             try:
                 if kind == "distances":
                     distances.append(DistanceConstraint(name=cname, b=b, a=a, ground_point=gp, length=length))
-                elif not math.isnan(stiffness):
+                elif stiffness is not None and (callable(stiffness) or not math.isnan(stiffness)):
                     cylinders.append(CompliantCylinder(name=cname, b=b, a=a, ground_point=gp, length=length,
                                                        stiffness=stiffness, damping=damping))
             except ModelError as exc:
                 pc.extend(exc)
     return sliders, distances, cylinders
+
+
+def _cylinder_stiffness(name: str, table: Any, r: TableReader, pc: ProblemCollector) -> Any:
+    """A ``[cylinders.NAME]`` table's oil-column stiffness: a constant ``stiffness`` (N/m), or the
+    oil column of the mechanism format (``bore``, ``rod``, ``stroke``, ``min_length``, dead and
+    hose volumes, ``bulk_modulus``, ``model``, ``count``), read by the same `parse_cylinder` and
+    evaluated by the same `Cylinder.stiffness` (a function of the pin-to-pin length) as the
+    mechanism cylinders KED and the mechanism conversion use. ``None`` after a problem."""
+    geometry = [k for k in HYDRAULIC_KEYS if isinstance(table, dict) and k in table]
+    has_k = r.has("stiffness")
+    if has_k and geometry:
+        pc.add(f"{r.field('stiffness')}: give either a constant stiffness or the oil column "
+               f"({', '.join(geometry)}), not both")
+        return None
+    if has_k or not geometry:
+        return r.quantity("stiffness", "stiffness", positive=True)
+    count = r.integer("count", min=1, max=100, default=1)
+    hydraulic = parse_cylinder(name, table, pc, path=r.path)
+    if hydraulic is None or count is None:
+        return None
+    # the line element's ends are anchors, not named points: the two names only label the ends
+    return Cylinder(name=name, base="a", rod_end="b", base_body=None, rod_body=None, hydraulic=hydraulic,
+                    count=count).stiffness
 
 
 def _tables(data: dict[str, Any], key: str, pc: ProblemCollector) -> dict[str, Any]:

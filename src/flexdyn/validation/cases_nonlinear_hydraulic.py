@@ -11,6 +11,7 @@ nonlinear method as stiffness-proportional damping ``2 zeta / omega_1``) a logar
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -110,3 +111,62 @@ def cylinder_oil_spring() -> list[Check]:
                         tolerance=1.0, scale=1.0))
     return checks
 
+
+
+#: the same ram as a nonlinear ``[system]`` file: the oil column read from the same geometry
+#: keys in ``[cylinders.lift]``, the guide a free ``[sliders.guide]``
+RAM_SYSTEM: dict[str, Any] = {
+    "system": {"name": "ram_on_oil_system", "dim": 2, "gravity": [0, -G]},
+    "bodies": {"ram": {"mass": MASS, "inertia": 10.0, "position": [0.0, 1.5]}},
+    "sliders": {"guide": {"b": "ram", "point": [0.0, 1.5], "direction": [0, 1]}},
+    "cylinders": {"lift": {"b": "ram", "ground_point": [0.0, 0.0],
+                           **{k: v for k, v in RAM_MODEL["cylinders"]["lift"].items() if k not in ("from", "to")}}},
+    "outputs": {"R": {"at": "ram"}},
+    "simulation": {"t_end": 0.3, "dt": 3e-4},
+}
+
+
+def oil_column_by_hand(length: float) -> float:
+    """k(l) of RAM_MODEL's cylinder written out (not through `flexdyn.model.hydraulics`), N/m."""
+    a1 = math.pi * 0.1**2 / 4
+    a2 = a1 - math.pi * 0.06**2 / 4
+    x = length - 1.0
+    return 1e9 * (a1**2 / (a1 * x + 0.5e-3) + a2**2 / (a2 * (1.0 - x) + 0.5e-3))
+
+
+@case("nonlinear-system-cylinder-geometry")
+def system_cylinder_geometry() -> list[Check]:
+    """A [system] file's cylinder from its oil-column geometry: sag and frequency (closed form)."""
+    from flexdyn.model.nonlinear_loader import flexible_system_from_dict
+    from flexdyn.nonlinear.simulate import simulate
+
+    model, _ = flexible_system_from_dict(RAM_SYSTEM, source="ram_on_oil [system]")
+    k = oil_column_by_hand(1.5)
+    sag, omega = MASS * G / k, math.sqrt(k / MASS)
+    name = "nonlinear-system-cylinder-geometry"
+    checks = [Check(case=name, quantity="k(1.5 m) read from the geometry [N/m]",
+                    computed=model.cylinders[0].stiffness_at(1.5), reference=k, tolerance=1e-12)]
+    # the same tolerances and reasons as the mechanism case above: the static equilibrium is
+    # exact up to the Newton tolerance (1e-6); the period of the second-order scheme at
+    # h = T/198 is off by ~(omega h)^2/12 = 8.4e-5 (1e-3); the peak within 1 %
+    for length in (1.5, 1.8):  # the stiffness follows the piston position: 0.88 and 1.17 mm
+        data = copy.deepcopy(RAM_SYSTEM)
+        data["bodies"]["ram"]["position"] = data["sliders"]["guide"]["point"] = [0.0, length]
+        at_length, _ = flexible_system_from_dict(data, source="ram_on_oil [system]")
+        static = simulate(at_length, t_end=0.003, dt=3e-4, initial_state="static")
+        checks.append(Check(case=name, quantity=f"static sag m g / k({length} m) [mm]",
+                            computed=1e3 * (length - float(static["point:R"][0, 1])),
+                            reference=1e3 * MASS * G / oil_column_by_hand(length), tolerance=1e-6))
+    free = simulate(model, t_end=0.3, dt=3e-4, initial_state="undeformed")
+    y = free["point:R"][:, 1] - 1.5
+    tm, ym = _extrema(free.time, y, -1.0)
+    checks.append(Check(case=name, quantity="oil-spring period [ms]", computed=1e3 * float(np.mean(np.diff(tm))),
+                        reference=1e3 * 2 * math.pi / omega, tolerance=1e-3))
+    checks.append(Check(case=name, quantity="peak deflection from undeformed start [mm]",
+                        computed=-1e3 * float(ym.min()), reference=2e3 * sag, tolerance=0.01))
+    # the free slider keeps the ram on its guide (the constraint to the Newton tolerance, 1e-8
+    # of the 1.5 m scale): 1e-8 m
+    checks.append(Check(case=name, quantity="max |x_ram| on the vertical guide / 1e-8 m",
+                        computed=float(np.abs(free["point:R"][:, 0]).max()) / 1e-8, reference=0.0, tolerance=1.0,
+                        scale=1.0))
+    return checks

@@ -3,7 +3,8 @@ by `flexdyn.nonlinear.method`, rod a beam member) and as a nonlinear ``[system]`
 beams welded at its midpoint, piston on a ``[sliders]`` guide). Both are the same discrete model
 (the conversion splits the rod at its output point M), so they must agree to the Newton
 tolerance; the rigid method gives the crank torque the elastic linkage needs up to the inertia
-of its vibration.
+of its vibration, and the piston's position (a free slider) up to what the rod's change of
+length explains.
 """
 
 from __future__ import annotations
@@ -114,4 +115,20 @@ def slider_crank_elastic_rod() -> list[Check]:
     bound = 2 * m_rod * omega1**2 * float(np.linalg.norm(res_m["deviation:M"], axis=1).max()) * 0.08 / peak
     checks.append(Check(case="nonlinear-slider-crank-elastic-rod", quantity="max |tau nonlinear - tau rigid| / peak, t > 0",
                         computed=float(np.abs(tau_m - tau_r)[1:].max()) / peak, reference=0.0, tolerance=bound, scale=1.0))
+    # the free slider (the piston's position is not driven): the piston stays on its guide to
+    # the Newton tolerance (1e-8 of the 0.25 m rod: 2.5e-9 m), and its departure from the rigid
+    # method's piston is what the rod's elasticity explains. With the crank rigid and driven
+    # exactly, the loop x_P = x_B + sqrt(l^2 - (y_B - e)^2) moves the piston by dl / cos(beta)
+    # for a change dl of the rod's chord (its stretch and the foreshortening of its bending),
+    # up to second-order terms ~ dl / l ~ 2e-5 relative: tolerance 1e-3 of the piston's deviation
+    P, B, P_rigid = res_m["point:P"][:n], res_m["point:B"][:n], rigid["point:P"][:n]
+    checks.append(Check(case="nonlinear-slider-crank-elastic-rod", quantity="max |y_P - guide| (free slider) / 2.5e-9 m",
+                        computed=float(np.abs(P[:, 1] - 0.02).max()) / 2.5e-9, reference=0.0, tolerance=1.0, scale=1.0))
+    chord = np.linalg.norm(P - B, axis=1)
+    explained = (chord - 0.25) * chord / (P[:, 0] - B[:, 0])
+    dx = P[:, 0] - P_rigid[:, 0]
+    checks.append(Check(case="nonlinear-slider-crank-elastic-rod",
+                        quantity="max |x_P - x_P rigid - dl/cos(beta)| / max |x_P - x_P rigid|",
+                        computed=float(np.abs(dx - explained).max() / np.abs(dx).max()), reference=0.0, tolerance=1e-3,
+                        scale=1.0))
     return checks
