@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import shutil
 from pathlib import Path
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,7 @@ from flexdyn.results import FieldHistory
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["animate", "auto_magnification", "round_factor", "KIND_STYLE"]
+__all__ = ["animate", "auto_magnification", "round_factor", "write_gif", "stamp_text", "blit_frames", "KIND_STYLE"]
 
 #: colour and line width of each cell kind
 KIND_STYLE = {"beam": ("tab:blue", 2.2), "cylinder": ("tab:orange", 3.5), "rigid": ("0.15", 2.2)}
@@ -89,31 +90,39 @@ def render_frames(fields: FieldHistory, *, magnification: float, title: str = ""
     fig.legend(loc="outside lower center", ncols=4, fontsize=8, frameon=False)
     ax.text(0.02, 0.97, f"elastic displacement x {magnification:g}", transform=ax.transAxes, va="top", fontsize=9,
             bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.6"})
-    # the time stamp is drawn onto each frame with PIL: matplotlib's text rendering cost 30 ms a frame
-    from PIL import Image, ImageDraw, ImageFont
+    def update(i: int) -> None:
+        ghost.set_segments(rigid_all[i][fields.cells])
+        live.set_segments(deformed_all[i][fields.cells])
+        dots.set_data(deformed_all[i][:, 0], deformed_all[i][:, 1])
 
-    font = ImageFont.load_default(size=max(10, int(0.16 * dpi)))
-    # draw the still parts once (layout included), then blit the moving artists on each frame
-    moving = (ghost, live, dots)
+    frames = blit_frames(fig, ax, (ghost, live, dots), update, [f"t = {float(t):.3f} s" for t in fields.time], dpi=dpi)
+    plt.close(fig)
+    return frames
+
+
+def blit_frames(fig: Any, ax: Any, moving: Sequence[Any], update: Callable[[int], None], stamps: Sequence[str], *,
+                dpi: int) -> list[NDArray[np.uint8]]:
+    """RGB frames (h, w, 3) of a figure whose ``moving`` artists (on ``ax``) change from frame to
+    frame: the still parts are drawn once (layout included), then each frame restores them,
+    calls ``update(i)``, draws only the moving artists and stamps ``stamps[i]`` at the top right
+    (`stamp_text`). A 3D axes works too: its projection is fixed by the first full draw."""
+    from PIL import Image
+
     for artist in moving:
         artist.set_animated(True)
     fig.canvas.draw()
     fig.set_layout_engine("none")
-    background = fig.canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     frames = []
-    for i, t in enumerate(fields.time):
-        ghost.set_segments(rigid_all[i][fields.cells])
-        live.set_segments(deformed_all[i][fields.cells])
-        dots.set_data(deformed_all[i][:, 0], deformed_all[i][:, 1])
-        fig.canvas.restore_region(background)  # type: ignore[attr-defined]
+    w, h = fig.canvas.get_width_height()
+    for i, text in enumerate(stamps):
+        update(i)
+        fig.canvas.restore_region(background)
         for artist in moving:
             ax.draw_artist(artist)
-        w, h = fig.canvas.get_width_height()
-        image = Image.frombuffer("RGBA", (w, h), fig.canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert("RGB")  # type: ignore[attr-defined]
-        ImageDraw.Draw(image).text((int(0.97 * image.width), int(0.015 * image.height)), f"t = {float(t):.3f} s",
-                                   fill=(0, 0, 0), font=font, anchor="ra")
+        image = Image.frombuffer("RGBA", (w, h), fig.canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert("RGB")
+        stamp_text(image, text, dpi=dpi)
         frames.append(np.asarray(image))
-    plt.close(fig)
     return frames
 
 
@@ -130,10 +139,6 @@ def animate(
     the PATH and ``mp4``); frames shown for ``duration_s`` in all (at least 40 ms each).
 
     Returns ``{"gif": Path, "mp4": Path | None, "frames": n, "magnification": factor}``."""
-    import io
-
-    from PIL import Image
-
     if len(fields.time) < 2:
         raise ValueError(f"animate: {len(fields.time)} stored instants; need at least 2")
     factor = auto_magnification(fields) if magnification is None else float(magnification)
@@ -141,18 +146,37 @@ def animate(
         raise ValueError(f"animate: magnification = {magnification!r} must be a positive number")
     frames = render_frames(fields, magnification=factor, title=title)
     ms = max(40, int(round(1000 * duration_s / len(frames))))
+    gif = write_gif(frames, Path(path), frame_ms=ms)
+    mp4_path = None
+    if mp4 and shutil.which("ffmpeg"):
+        mp4_path = _write_mp4(frames, Path(path).with_suffix(".mp4"), fps=1000.0 / ms)
+    return {"gif": gif, "mp4": mp4_path, "frames": len(frames), "magnification": factor}
+
+
+def write_gif(frames: list[NDArray[np.uint8]], path: Path, *, frame_ms: int) -> Path:
+    """Write RGB frames (h, w, 3) as a looping GIF (atomically), ``frame_ms`` ms each."""
+    import io
+
+    from PIL import Image
+
     # one palette for the whole film (from the first and last frames), each frame mapped onto it
     # without dithering: the drawing has few colours, and per-frame palettes cost 25 ms a frame
     palette = Image.fromarray(np.concatenate([frames[0], frames[-1]], axis=0)).quantize(colors=255, dither=Image.Dither.NONE)
     images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     buf = io.BytesIO()
     # optimize=False: keep every frame (Pillow would merge frames that look alike)
-    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=ms, loop=0, optimize=False, disposal=1)
-    gif = atomic_write_bytes(Path(path), buf.getvalue())
-    mp4_path = None
-    if mp4 and shutil.which("ffmpeg"):
-        mp4_path = _write_mp4(frames, Path(path).with_suffix(".mp4"), fps=1000.0 / ms)
-    return {"gif": gif, "mp4": mp4_path, "frames": len(frames), "magnification": factor}
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=frame_ms, loop=0, optimize=False,
+                   disposal=1)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def stamp_text(image: Any, text: str, *, dpi: int) -> None:
+    """Draw ``text`` at the top right of a PIL image (matplotlib's text costs ~30 ms a frame)."""
+    from PIL import ImageDraw, ImageFont
+
+    font = ImageFont.load_default(size=max(10, int(0.16 * dpi)))
+    ImageDraw.Draw(image).text((int(0.97 * image.width), int(0.015 * image.height)), text, fill=(0, 0, 0), font=font,
+                               anchor="ra")
 
 
 def _write_mp4(frames: list[NDArray[np.uint8]], path: Path, *, fps: float) -> Path:

@@ -255,27 +255,31 @@ def animate_arm(
     dpi: int = 100,
     flexible_label: str = "flexible arm",
 ) -> Path:
-    """Write an animated GIF of the arm (PillowWriter) and return its path.
+    """Write an animated GIF of the arm and return its path.
 
     ``joint_points``: (n_t, n + 1, 3) m, the D-H frame origins (shoulder ... tool tip) of the
-    rigid arm; ``flexible_points`` the same points of the flexible model, optional.
+    rigid arm; ``flexible_points`` the same points of the flexible model, optional. The pan, the
+    axes and the legend are drawn once; each frame only redraws the arm lines and the tip trace
+    (`flexdyn.post.animate.blit_frames`: 41 frames took ~10 s with a full redraw per frame).
     """
-    plt = _pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from flexdyn.post.animate import blit_frames, write_gif
 
-    fig = plt.figure(figsize=(6.5, 5.5))
+    plt = _pyplot()
+    fig = plt.figure(figsize=(6.5, 5.5), dpi=dpi)
     ax = fig.add_subplot(projection="3d")
     phi = np.linspace(0, 2 * np.pi, 100)
     rim = pan_centre + rim_radius * np.column_stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)])
     ax.plot(rim[:, 0] * MM, rim[:, 1] * MM, rim[:, 2] * MM, color="0.4", lw=1, label="pan rim")
     ax.scatter(note_centres[:, 0] * MM, note_centres[:, 1] * MM, note_centres[:, 2] * MM, s=6, color="0.5", label="note centres")
-    tip = joint_points[:, -1, :]
+    tip = joint_points[:, -1, :] * MM
     idx = np.unique(np.linspace(0, len(time) - 1, n_frames).round().astype(int))
     (arm_line,) = ax.plot([], [], [], "-o", color="tab:blue", lw=2.5, ms=4, label="rigid arm")
     (trace,) = ax.plot([], [], [], color="tab:blue", lw=0.8, alpha=0.6, label="rigid tip path")
+    moving = [arm_line, trace]
     flex_line = None
     if flexible_points is not None:
         (flex_line,) = ax.plot([], [], [], "-", color="tab:red", lw=1.2, label=flexible_label)
+        moving.append(flex_line)
     everything = np.vstack([joint_points.reshape(-1, 3), rim]) * MM
     lo, hi = everything.min(axis=0), everything.max(axis=0)
     span = (hi - lo).max() / 2
@@ -287,19 +291,17 @@ def animate_arm(
     ax.set_ylabel("y [mm]")
     ax.set_zlabel("z [mm]")
     ax.legend(fontsize=7, loc="upper left")
-    title = ax.set_title("")
+    ax.set_title("percussion arm")
 
-    def draw(k: int) -> tuple[Any, ...]:
+    def update(i: int) -> None:
+        k = int(idx[i])
         pts = joint_points[k] * MM
         arm_line.set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
-        trace.set_data_3d(tip[: k + 1, 0] * MM, tip[: k + 1, 1] * MM, tip[: k + 1, 2] * MM)
+        trace.set_data_3d(tip[: k + 1, 0], tip[: k + 1, 1], tip[: k + 1, 2])
         if flex_line is not None and flexible_points is not None:
             fp = flexible_points[k] * MM
             flex_line.set_data_3d(fp[:, 0], fp[:, 1], fp[:, 2])
-        title.set_text(f"percussion arm, t = {time[k]:.3f} s")
-        return (arm_line, trace, title)
 
-    anim = FuncAnimation(fig, draw, frames=list(idx), blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=dpi)
+    frames = blit_frames(fig, ax, moving, update, [f"t = {time[k]:.3f} s" for k in idx], dpi=dpi)
     plt.close(fig)
-    return path
+    return write_gif(frames, Path(path), frame_ms=int(round(1000 / fps)))
