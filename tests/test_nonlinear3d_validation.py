@@ -173,8 +173,11 @@ def test_rayleigh_damping_gives_the_modal_damping_ratio(alpha: float, beta: floa
     assert zeta == pytest.approx(zeta_ref, rel=0.1)
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_stiffness_damping_does_not_damp_rigid_rotation() -> None:
-    """Strain-rate (beta) damping is objective: a free beam spinning rigidly keeps its energy."""
+    """Strain-rate (beta) damping is objective: a free beam spinning rigidly keeps its energy.
+    Its first step diverges and is halved: the diverging attempt must be rejected before its
+    forces overflow (an overflow RuntimeWarning fails the test)."""
     props = BeamProperties(EA=1e7, GAy=1e7, GAz=1e7, EIz=50.0, EIy=50.0, GJ=40.0, rhoA=1.0, rhoIz=1e-4,
                            rhoIy=1e-4, rhoJ=2e-4)
     model = FlexibleSystem(name="spinning", dim=3, rayleigh_beta=0.05,

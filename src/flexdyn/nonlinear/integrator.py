@@ -62,6 +62,12 @@ FloatArray = NDArray[np.float64]
 
 # refresh the iteration matrix when an iteration reduces the increment by less than this factor
 CONTRACTION_LIMIT = 0.05
+# a Newton increment moving the configuration by more than this many times its DOF scales (the
+# model's size, 1 rad) is divergence, rejected at once: halving attempts that blew up used to go
+# on to overflow in the residual (RuntimeWarnings) before being rejected
+DIVERGENCE_LIMIT = 1e6
+# a residual entry above this is treated as non-finite (its square would overflow)
+RESIDUAL_LIMIT = 1e150
 # largest iteration matrix factorised densely (LAPACK); above it SuperLU. Measured on the
 # benchmark mechanisms: dense getrf + getrs beats splu below ~200 unknowns (no CSC conversion)
 DENSE_LIMIT = 200
@@ -388,10 +394,11 @@ def _step(
         rhs[:nu] = -r
         if m:
             rhs[nu:] = -g / bp
-        last_res = float(math.sqrt(float(r @ r)) + (math.sqrt(float(g @ g)) if m else 0.0))
-        if not math.isfinite(last_res):
-            bad = np.flatnonzero(~np.isfinite(rhs))
+        largest = float(np.max(np.abs(rhs))) if rhs.size else 0.0
+        if not largest <= RESIDUAL_LIMIT:  # also NaN; checked before squaring (r @ r would overflow)
+            bad = np.flatnonzero(~(np.abs(rhs) <= RESIDUAL_LIMIT))
             raise _NewtonFailure("non-finite residual", math.inf, int(bad[0]) if bad.size else 0)
+        last_res = float(math.sqrt(float(r @ r)) + (math.sqrt(float(g @ g)) if m else 0.0))
         if need_tangent:
             assert K is not None
             A: Any
@@ -425,8 +432,10 @@ def _step(
             # that err <= tol means |d lam| <= lambda_tol max|lam|)
             lam_err = float(np.max(np.abs(sol[nu:])) / max(float(np.max(np.abs(lam + sol[nu:]))), 1e-300))
             err = max(err, lam_err * tol / newton.lambda_tol)
-        if not math.isfinite(err):
-            raise _NewtonFailure("non-finite increment", last_res, int(np.argmax(np.abs(rhs))))
+        if not err <= DIVERGENCE_LIMIT:  # also NaN
+            # a diverging attempt: reject it before its configuration is evaluated (its forces
+            # would overflow); the step is then halved
+            raise _NewtonFailure("diverging increment", last_res, int(np.argmax(np.abs(rhs))))
         accept = err <= (tol if need_tangent else newton.modified_tol_factor * tol) and it + 1 >= newton.min_iterations
         poor = not accept and not need_tangent and it >= 1 and err > CONTRACTION_LIMIT * prev_err
         if poor and not newton.discard_poor:

@@ -31,7 +31,7 @@ from flexdyn.fem.frame3d import local_axes
 from flexdyn.model.flexible import (
     Anchor, AppliedTorque, CompliantCylinder, DistanceConstraint, FlexibleSystem, PrescribedAngle,
 )
-from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d
+from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d, kernels3d
 from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
 from flexdyn.nonlinear.spatial.rotations import cross_rows, exp_so3, hat, right_jacobian
 
@@ -216,7 +216,6 @@ class System3D:
         self._edofs_flat = self.edofs.ravel()
         rot = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3, 6)[None, :]
         self._rot_block_index = (rot[:, :, None] * self.n_tan + rot[:, None, :]).ravel()
-        self._flat_k = (self.edofs[:, :, None] * self.n_tan + self.edofs[:, None, :]).ravel()
 
     # ---- description helpers ------------------------------------------------------------
     def _anchor(self, a: Anchor, pc: ProblemCollector, owner: str) -> tuple[int | None, FloatArray]:
@@ -349,21 +348,22 @@ class System3D:
         return np.concatenate((n, m), axis=1)
 
     def internal_force(self, q: Configuration, v: FloatArray | None) -> FloatArray:
-        """Elastic and damping nodal forces of the beams, (n_tan,)."""
+        """Elastic and damping nodal forces of the beams, (n_tan,) (compiled kernel without damping)."""
         if len(self.L0) == 0:
             return np.zeros(self.n_tan)
+        if self.model.rayleigh_beta <= 0 or v is None:
+            return kernels3d.beam_forces(q.x, q.R, self.conn, self.L0, self.CG, self.CK, self.n_tan)
         kin = beam3d.element_kinematics(*self._element_states(q), self.L0)
         n, m = self._resultants(kin, q, v)
         fe = beam3d.forces_from_resultants(kin, n, m)
         return np.asarray(np.bincount(self._edofs_flat, weights=fe.ravel(), minlength=self.n_tan), dtype=float)
 
     def stiffness(self, q: Configuration) -> FloatArray:
-        """Elastic tangent stiffness (n_tan, n_tan), Lie-group right trivialisation."""
-        K = np.zeros(self.n_tan * self.n_tan)
-        if len(self.L0):
-            ke = beam3d.element_tangent(*self._element_states(q), self.L0, self.CG, self.CK, self.length_scale)
-            K += np.bincount(self._flat_k, weights=ke.ravel(), minlength=self.n_tan * self.n_tan)
-        return K.reshape(self.n_tan, self.n_tan)
+        """Elastic tangent stiffness (n_tan, n_tan), Lie-group right trivialisation (analytic,
+        `flexdyn.nonlinear.spatial.kernels3d`)."""
+        if len(self.L0) == 0:
+            return np.zeros((self.n_tan, self.n_tan))
+        return kernels3d.beam_tangent(q.x, q.R, self.conn, self.L0, self.CG, self.CK, self.n_tan)
 
     def external_force(self, q: Configuration, t: float) -> FloatArray:
         """Gravity, point loads and applied joint torques, (n_tan,)."""

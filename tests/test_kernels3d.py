@@ -1,0 +1,85 @@
+"""The compiled 3D beam kernels: forces equal to the NumPy element's, analytic tangent equal to
+the derivative of those forces (central differences converging at O(h^2) onto it)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexdyn.nonlinear.spatial import beam3d, kernels3d
+from flexdyn.nonlinear.spatial.rotations import exp_so3, log_so3
+
+RNG = np.random.default_rng(20261216)
+
+
+def _elements(angles: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Random elements whose relative end rotations have the given magnitudes (rad)."""
+    n = len(angles)
+    x1 = RNG.normal(size=(n, 3))
+    x2 = x1 + RNG.normal(size=(n, 3))
+    R1 = exp_so3(RNG.normal(size=(n, 3)) * 1.5)
+    p = RNG.normal(size=(n, 3))
+    R2 = R1 @ exp_so3(p * (angles / np.linalg.norm(p, axis=1))[:, None])
+    L0 = RNG.uniform(0.5, 1.5, size=n)
+    CG = RNG.uniform(0.5, 2.0, size=(n, 3))
+    CK = RNG.uniform(0.5, 2.0, size=(n, 3))
+    return x1, x2, R1, R2, L0, CG, CK
+
+
+def _kernel(x1: np.ndarray, x2: np.ndarray, R1: np.ndarray, R2: np.ndarray, L0: np.ndarray, CG: np.ndarray,
+            CK: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Element forces (n, 12) and tangents (n, 12, 12) from the assembled kernel (disjoint nodes)."""
+    n = len(L0)
+    x = np.empty((2 * n, 3))
+    R = np.empty((2 * n, 3, 3))
+    x[0::2], x[1::2], R[0::2], R[1::2] = x1, x2, R1, R2
+    conn = np.column_stack((np.arange(0, 2 * n, 2), np.arange(1, 2 * n, 2))).astype(np.int64)
+    F = kernels3d.beam_forces(x, R, conn, L0, CG, CK, 12 * n)
+    K = kernels3d.beam_tangent(x, R, conn, L0, CG, CK, 12 * n)
+    blocks = np.stack([K[12 * e:12 * e + 12, 12 * e:12 * e + 12] for e in range(n)])
+    return F.reshape(n, 12), blocks
+
+
+ANGLES = np.concatenate((np.logspace(-12, -1, 12), np.linspace(0.15, 2.5, 12)))  # both series branches
+
+
+def test_kernel_forces_equal_the_numpy_element() -> None:
+    el = _elements(ANGLES)
+    f, _ = _kernel(*el)
+    ref = beam3d.internal_forces(*el)
+    # the same formulas in another order: round-off only (|f| ~ 1-10)
+    assert np.abs(f - ref).max() < 1e-13 * max(1.0, np.abs(ref).max())
+
+
+def test_analytic_tangent_is_the_derivative_of_the_forces() -> None:
+    el = _elements(ANGLES)
+    x1, x2, R1, R2, L0, CG, CK = el
+    _, K = _kernel(*el)
+
+    def fd(h: float) -> np.ndarray:
+        cols = []
+        for k in range(12):
+            fp = _kernel(*beam3d.perturb_nodes(x1, x2, R1, R2, k, h), L0, CG, CK)[0]
+            fm = _kernel(*beam3d.perturb_nodes(x1, x2, R1, R2, k, -h), L0, CG, CK)[0]
+            cols.append((fp - fm) / (2 * h))
+        return np.stack(cols, axis=2)
+
+    scale = np.abs(K).max()
+    e3, e4 = (float(np.abs(fd(h) - K).max() / scale) for h in (1e-3, 1e-4))
+    # central differences: truncation h^2 |f'''| / 6 (~1e-7 at h = 1e-3 for these O(1) elements),
+    # round-off eps |f| / h (~1e-12 at h = 1e-4): the difference to the analytic tangent must be
+    # the truncation term, falling 100x per 10x smaller step (allow 50-200x), and small
+    assert e3 < 1e-5
+    assert 50.0 < e3 / e4 < 200.0, (e3, e4)
+    # the engine's former tangent (central differences at 1e-6): round-off ~1e-16 / 1e-6 = 1e-10
+    old = beam3d.element_tangent(*el, length_scale=1.0)
+    assert np.abs(old - K).max() / scale < 1e-8
+
+
+def test_kernel_log_matches_log_so3_up_to_pi() -> None:
+    p = RNG.normal(size=(200, 3))
+    angles = np.concatenate((RNG.uniform(0.0, np.pi - 1e-4, 190), np.full(10, np.pi - 1e-3)))
+    p *= (angles / np.linalg.norm(p, axis=1))[:, None]
+    R = exp_so3(p)
+    ours = np.array([kernels3d._log(np.ascontiguousarray(r)) for r in R])
+    # both branches (atan2 and, near pi, the quaternion): round-off amplified near pi, as log_so3's
+    assert np.abs(ours - log_so3(R)).max() < 1e-10
