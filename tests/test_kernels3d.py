@@ -83,3 +83,16 @@ def test_kernel_log_matches_log_so3_up_to_pi() -> None:
     ours = np.array([kernels3d._log(np.ascontiguousarray(r)) for r in R])
     # both branches (atan2 and, near pi, the quaternion): round-off amplified near pi, as log_so3's
     assert np.abs(ours - log_so3(R)).max() < 1e-10
+
+
+def test_compose_is_the_lie_group_update() -> None:
+    n = 9
+    x = RNG.normal(size=(n, 3))
+    R = exp_so3(RNG.normal(size=(n, 3)))
+    dq = RNG.normal(size=6 * n) * np.repeat(np.logspace(-14, 0.5, n), 6)  # tiny to ~3 rad rotations
+    xo, Ro = np.empty_like(x), np.empty_like(R)
+    kernels3d.compose(x, R, dq, xo, Ro)
+    d = dq.reshape(-1, 6)
+    # the same Rodrigues formula as exp_so3: round-off only
+    assert np.abs(xo - (x + d[:, :3])).max() < 1e-15 * 10
+    assert np.abs(Ro - R @ exp_so3(d[:, 3:])).max() < 1e-14

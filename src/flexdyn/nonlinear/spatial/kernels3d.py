@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-__all__ = ["beam_forces", "beam_tangent", "beam_forces_and_tangent"]
+__all__ = ["beam_forces", "beam_tangent", "beam_forces_and_tangent", "compose"]
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -317,3 +317,33 @@ def beam_tangent(x: FloatArray, R: FloatArray, conn: IntArray, L0: FloatArray, C
     K = np.zeros((n_tan, n_tan))
     beam_forces_and_tangent(x, R, conn, L0, CG, CK, F, K, True)
     return K
+
+
+@_jit
+def compose(x: FloatArray, R: FloatArray, dq: FloatArray, x_out: FloatArray, R_out: FloatArray) -> None:  # pragma: no cover
+    """``x_out = x + dx``, ``R_out = R exp(dtheta)`` for every node (``dq`` (6 n_nodes,)): the
+    configuration update `System3D.integrate`, with `rotations.exp_so3`'s cancellation-free
+    Rodrigues form."""
+    E = np.empty((3, 3))
+    for k in range(x.shape[0]):
+        o = 6 * k
+        for i in range(3):
+            x_out[k, i] = x[k, i] + dq[o + i]
+        p0, p1, p2 = dq[o + 3], dq[o + 4], dq[o + 5]
+        t = max(math.sqrt(p0 * p0 + p1 * p1 + p2 * p2), 1e-30)
+        a = math.sin(t) / t
+        sq = math.sin(0.5 * t)
+        b = 2.0 * sq * sq / (t * t)
+        c = math.cos(t)
+        E[0, 0] = c + b * p0 * p0
+        E[1, 1] = c + b * p1 * p1
+        E[2, 2] = c + b * p2 * p2
+        E[0, 1] = b * p0 * p1 - a * p2
+        E[1, 0] = b * p0 * p1 + a * p2
+        E[0, 2] = b * p0 * p2 + a * p1
+        E[2, 0] = b * p0 * p2 - a * p1
+        E[1, 2] = b * p1 * p2 - a * p0
+        E[2, 1] = b * p1 * p2 + a * p0
+        for i in range(3):
+            for j in range(3):
+                R_out[k, i, j] = R[k, i, 0] * E[0, j] + R[k, i, 1] * E[1, j] + R[k, i, 2] * E[2, j]

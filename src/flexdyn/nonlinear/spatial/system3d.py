@@ -33,7 +33,7 @@ from flexdyn.model.flexible import (
 )
 from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d, kernels3d
 from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
-from flexdyn.nonlinear.spatial.rotations import cross_rows, exp_so3, hat, right_jacobian
+from flexdyn.nonlinear.spatial.rotations import cross_rows, hat, right_jacobian
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -281,8 +281,9 @@ class System3D:
 
     def integrate(self, q: Configuration, dq: FloatArray) -> Configuration:
         """``q o exp(dq)``: positions add, rotations compose ``R exp(dtheta)``."""
-        d = dq.reshape(-1, 6)
-        return Configuration(q.x + d[:, :3], q.R @ exp_so3(d[:, 3:]))
+        x, R = np.empty_like(q.x), np.empty_like(q.R)
+        kernels3d.compose(q.x, q.R, np.ascontiguousarray(dq, dtype=float), x, R)
+        return Configuration(x, R)
 
     def times_tangent_operator(self, A: FloatArray, dq: FloatArray) -> FloatArray:
         """``A @ T(dq)``: the columns of ``A`` (..., n_tan) mapped through the tangent operator of
