@@ -85,37 +85,6 @@ def _mm(A: FloatArray, B: FloatArray) -> FloatArray:  # pragma: no cover - compi
 
 
 @_jit
-def _mtm(A: FloatArray, B: FloatArray) -> FloatArray:  # pragma: no cover - compiled
-    """``A^T @ B`` by loops."""
-    C = np.zeros((A.shape[1], B.shape[1]))
-    for k in range(A.shape[0]):
-        for i in range(A.shape[1]):
-            a = A[k, i]
-            for j in range(B.shape[1]):
-                C[i, j] += a * B[k, j]
-    return C
-
-
-@_jit
-def _mv(A: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover - compiled
-    out = np.zeros(A.shape[0])
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            out[i] += A[i, j] * v[j]
-    return out
-
-
-@_jit
-def _mtv(A: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover - compiled
-    """``A^T v``."""
-    out = np.zeros(A.shape[1])
-    for j in range(A.shape[0]):
-        for i in range(A.shape[1]):
-            out[i] += A[j, i] * v[j]
-    return out
-
-
-@_jit
 def _cross_into(a: FloatArray, b: FloatArray, c: FloatArray) -> None:  # pragma: no cover - compiled
     c0 = a[1] * b[2] - a[2] * b[1]
     c1 = a[2] * b[0] - a[0] * b[2]
