@@ -1,8 +1,10 @@
-"""Wall time of the forging study (seed 000), by part, median of repeats.
+"""Time of the forging study (seed 000), by part, median of repeats (issue 15).
 
-The issue's goal: the whole study, all seven cases (rigid and KED with the three flexibility
-choices), in under 5 s on this 2-core machine. Printed: the rigid solves, the 21 KED runs the
-goal counts, the study's 8 extra initial-state runs, and the figures and report.
+The goal: the study's computing part (what ``summary.json`` reports as ``runtime_s``: the rigid
+solves, the 36 KED runs with their self-checks, and the nonlinear second opinion) under 5 s on
+this 2-core machine. Printed for each part: wall time and the process's CPU time (the machine
+is shared, so the CPU time is the steadier figure), and the whole study with its figures, CSV
+tables and report.
 
     .venv/bin/python benchmarks/forging_study.py [--repeats N]
 """
@@ -10,51 +12,39 @@ goal counts, the study's 8 extra initial-state runs, and the figures and report.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import tempfile
 import time
+import warnings
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-
-from flexdyn.ked.simulate import simulate_ked
-from flexdyn.rigid.dense_output import resample_motion
-from flexdyn.rigid.simulate import solve_rigid_motion
 from flexdyn.studies import forging
+
+
+def _timed(fn: Callable[[], Any]) -> tuple[Any, float, float]:
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w, time.process_time() - c
 
 
 def one_pass() -> dict[str, float]:
     mech = forging.default_model()
-    specs = [forging.lifting_case(mech, tau, forging.RIGID_INTERVALS) for tau in forging.TAUS_S]
-    specs += [forging.leaning_case(mech, p, forging.RIGID_INTERVALS) for p in forging.POSITIONS]
-    mech = dataclasses.replace(mech, cases={**mech.cases, **{c.name: c for c in specs}})
-    times = {"rigid": 0.0, "ked_21_runs": 0.0, "ked_extra_initial_states": 0.0}
-    samples = 0
-    for case in specs:
-        t0 = time.perf_counter()
-        coarse = solve_rigid_motion(mech, case.name)
-        n_out = max(forging.RIGID_INTERVALS, int(np.ceil(forging.SAMPLES_PER_SECOND * (case.t_end - case.t_start))))
-        motion = resample_motion(coarse, np.linspace(case.t_start, case.t_end, n_out + 1))
-        t1 = time.perf_counter()
-        for choice in forging.FLEXIBLE_CHOICES:
-            simulate_ked(mech, case.name, flexible=choice, rigid=motion)
-        t2 = time.perf_counter()
-        if case.name.startswith("lifting"):
-            simulate_ked(mech, case.name, flexible="all", rigid=motion, initial_state="undeformed")
-            simulate_ked(mech, case.name, flexible="all", rigid=motion, initial_state="undeformed",
-                         damping_ratio=forging.COMPARISON_DAMPING)
-        t3 = time.perf_counter()
-        times["rigid"] += t1 - t0
-        times["ked_21_runs"] += t2 - t1
-        times["ked_extra_initial_states"] += t3 - t2
-        samples += len(motion.time)
-    times["output_samples_per_run"] = samples / len(specs)
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        forging.run_study(Path(tmp) / "f", progress=False)
-        times["whole_study_incl_figures"] = time.perf_counter() - t0
-    return times
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the study reports its self-check estimates
+        cases, w_cases, c_cases = _timed(lambda: forging.run_cases(mech, progress=False))
+        _, w_cross, c_cross = _timed(lambda: forging.second_opinion(mech, cases, quick=False))
+        with tempfile.TemporaryDirectory() as tmp:
+            summary, w_all, c_all = _timed(lambda: forging.run_study(Path(tmp) / "f", progress=False))
+    return {
+        "rigid_and_ked_wall": w_cases, "rigid_and_ked_cpu": c_cases,
+        "nonlinear_cross_check_wall": w_cross, "nonlinear_cross_check_cpu": c_cross,
+        "computing_part_wall": w_cases + w_cross, "computing_part_cpu": c_cases + c_cross,
+        "study_runtime_s_in_summary": float(summary["runtime_s"]),
+        "whole_study_incl_figures_wall": w_all, "whole_study_incl_figures_cpu": c_all,
+        "ked_runs": float(sum(len(c.ked) for c in cases)),
+    }
 
 
 def main() -> None:
@@ -62,14 +52,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     runs = [one_pass() for _ in range(args.repeats)]
-    print(f"forging study, median of {args.repeats} (2-core machine):")
+    print(f"forging study, median of {args.repeats} (2-core machine, shared):")
     for key in runs[0]:
         values = [r[key] for r in runs]
-        unit = "" if key == "output_samples_per_run" else " s"
+        unit = "" if key == "ked_runs" else " s"
         print(f"  {key:32s} {statistics.median(values):9.2f}{unit}   (min {min(values):.2f}, max {max(values):.2f})")
-    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-    goal = med["rigid"] + med["ked_21_runs"]
-    print(f"  goal measure (rigid + 21 KED runs) {goal:.2f} s against 5 s")
+    med = statistics.median(r["computing_part_wall"] for r in runs)
+    print(f"  goal measure (computing part, wall) {med:.2f} s against 5 s")
 
 
 if __name__ == "__main__":

@@ -352,3 +352,29 @@ def test_bad_arguments_are_named() -> None:
         SegmentMatrices(M=np.eye(2), K=np.eye(3), P=np.zeros(2))
     with pytest.raises(ModelError, match="initial state"):
         integrate(system, [0, 1], "sagged")
+
+
+def test_compiled_samples_equal_the_transition_coefficients() -> None:
+    """The compiled sample kernel (flexdyn.ked.modal_samples) against the numpy coefficients of
+    `duhamel_coefficients` / `ramp_coefficients`, on both sides of the series limit
+    (omega tau = 0.5), damped and undamped, with a ramp load: equal to round-off (1e-12 of the
+    response scale; the two sum the same terms in a different order)."""
+    from flexdyn.ked.modal import duhamel_coefficients, ramp_coefficients
+    from flexdyn.ked.modal_samples import modal_samples
+
+    rng = np.random.default_rng(3)
+    omega = np.array([0.0, 1e-3, 2.0, 40.0, 900.0])
+    zeta = np.array([0.0, 0.3, 0.05, 0.0, 0.9])
+    taus = np.concatenate([[0.0], np.geomspace(1e-6, 0.2, 40)])
+    eta0, etadot0, p, r = (rng.standard_normal(len(omega)) for _ in range(4))
+    eta, etadot, etaddot = modal_samples(omega, zeta, taus, eta0, etadot0, p, r)
+    a_zz, a_zv, a_zp, a_vz, a_vv, a_vp = duhamel_coefficients(omega[None, :], zeta[None, :], taus[:, None])
+    e_r, d_r = ramp_coefficients(omega[None, :], zeta[None, :], taus[:, None])
+    ref = a_zz * eta0 + a_zv * etadot0 + a_zp * p + e_r * r
+    ref_v = a_vz * eta0 + a_vv * etadot0 + a_vp * p + d_r * r
+    ref_a = p + r * taus[:, None] - 2 * zeta * omega * ref_v - omega**2 * ref
+    for got, want in ((eta, ref), (etadot, ref_v), (etaddot, ref_a)):
+        scale = np.max(np.abs(want), axis=0) + 1.0
+        assert np.all(np.abs(got - want) <= 1e-12 * scale)
+    eta_c, _, _ = modal_samples(omega, zeta, taus, eta0, etadot0, p, None)  # constant load
+    assert np.all(np.abs(eta_c - (a_zz * eta0 + a_zv * etadot0 + a_zp * p)) <= 1e-12 * (np.max(np.abs(ref), axis=0) + 1.0))

@@ -245,11 +245,13 @@ def test_frequencies_along_motion_match_the_run(boom) -> None:
     from flexdyn.ked.simulate import frequencies_along_motion
 
     mech, rigid = boom
-    times, lengths, freqs = frequencies_along_motion(mech, "lifting", flexible="all", n_samples=5, n_modes=3, rigid=rigid)
-    r = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=400)
+    n_t = len(rigid.time)  # 401: 200 segments of two intervals hold their matrices at the odd samples
+    times, lengths, freqs = frequencies_along_motion(mech, "lifting", flexible="all", n_samples=n_t, n_modes=3, rigid=rigid)
+    r = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=(n_t - 1) // 2)
     # not at the ramp's stop (3 s): the run's one-interval jump segment holds the structure after
     # the acceleration step, whose geometric stiffness (of the inertial loads) differs
-    keep = [i for i, t in enumerate(times[:-1]) if min(abs(t - j) for j in r.meta["acceleration_jumps_s"]) > 0.02]
+    mids = np.arange(1, n_t - 1, 2)
+    keep = [i for i in mids if min(abs(times[i] - j) for j in r.meta["acceleration_jumps_s"]) > 0.02]
     k = np.searchsorted(r.time, times[keep])
     assert len(keep) >= 3 and np.allclose(freqs[keep, 0], r["frequency:1"][k], rtol=1e-10)
     assert np.all(np.diff(freqs, axis=1) > 0) and set(lengths) == {"lift"}
@@ -323,3 +325,27 @@ def test_cli_modes_along_motion(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert (out / "frequencies_along_motion.png").stat().st_size > 0
     assert main(["modes", model, "--case", "holding", "--flexible", "cylinders", "--n", "1"]) == 0
     assert "mode  1" in capsys.readouterr().out
+
+
+def test_elementwise_rotations_equal_the_block_diagonal_products() -> None:
+    """``R^T A R``, ``R^T T``, ``R v`` and ``R^T v`` of the co-rotated frames, taken elementwise,
+    against the block-diagonal rotation matrix built explicitly (exact to round-off)."""
+    from flexdyn.ked.corotation import _to_body_axes, rotate_triples
+
+    rng = np.random.default_rng(0)
+    ns, nt = 4, 5
+    n = 3 * nt
+    A, T, v = rng.standard_normal((ns, n, n)), rng.standard_normal((ns, n, 7)), rng.standard_normal((ns, n))
+    ang = rng.standard_normal((ns, nt))
+    c, s = np.cos(ang), np.sin(ang)
+    R = np.zeros((ns, n, n))
+    for i in range(nt):
+        R[:, 3 * i, 3 * i], R[:, 3 * i, 3 * i + 1] = c[:, i], -s[:, i]
+        R[:, 3 * i + 1, 3 * i], R[:, 3 * i + 1, 3 * i + 1] = s[:, i], c[:, i]
+        R[:, 3 * i + 2, 3 * i + 2] = 1.0
+    Rt = np.transpose(R, (0, 2, 1))
+    tol = 1e-14 * n  # round-off of a few products of unit-size numbers
+    assert np.abs(_to_body_axes(_to_body_axes(A, c, s, 1), c, s, 2) - Rt @ A @ R).max() <= tol
+    assert np.abs(_to_body_axes(T, c, s, 1) - Rt @ T).max() <= tol
+    assert np.abs(rotate_triples(v, ang) - np.einsum("sij,sj->si", R, v)).max() <= tol
+    assert np.abs(rotate_triples(v, ang, inverse=True) - np.einsum("sij,sj->si", Rt, v)).max() <= tol

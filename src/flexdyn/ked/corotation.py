@@ -30,7 +30,7 @@ from flexdyn.ked.structure import InstantaneousStructure, StructureState
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["triple_bodies", "triple_angles", "rotate_states", "to_global"]
+__all__ = ["triple_bodies", "triple_angles", "rotate_states", "rotate_triples", "to_global"]
 
 
 def triple_bodies(structure: InstantaneousStructure) -> NDArray[np.int64]:
@@ -46,43 +46,56 @@ def triple_angles(structure: InstantaneousStructure, q: FloatArray) -> FloatArra
     return np.asarray(q[:, 3 * triple_bodies(structure) + 2])
 
 
-def _rotations(angles: FloatArray) -> FloatArray:
-    """(n_s, n_tr, 3, 3) rotations ``[[c, -s, 0], [s, c, 0], [0, 0, 1]]`` (body -> global)."""
+def rotate_triples(v: FloatArray, angles: FloatArray, *, inverse: bool = False) -> FloatArray:
+    """``R v`` (body -> global) or ``R^T v`` (``inverse``) of every DOF triple ``(u, v, theta)``:
+    ``v`` (n_s, 3 n_tr), ``angles`` (n_s, n_tr) rad. Elementwise (no 3x3 blocks are formed)."""
+    vb = v.reshape(v.shape[0], -1, 3)
     c, s = np.cos(angles), np.sin(angles)
-    R = np.zeros(angles.shape + (3, 3))
-    R[..., 0, 0] = R[..., 1, 1] = c
-    R[..., 0, 1] = -s
-    R[..., 1, 0] = s
-    R[..., 2, 2] = 1.0
-    return R
+    if inverse:
+        s = -s
+    out = np.empty_like(vb)
+    out[..., 0] = c * vb[..., 0] - s * vb[..., 1]
+    out[..., 1] = s * vb[..., 0] + c * vb[..., 1]
+    out[..., 2] = vb[..., 2]
+    return out.reshape(v.shape)
 
 
-def _rotate_vector(v: FloatArray, R: FloatArray, *, inverse: bool) -> FloatArray:
-    """``R^T v`` (inverse) or ``R v`` over the last axis of v (..., n); R (..., n_tr, 3, 3)."""
-    shape = v.shape
-    vb = v.reshape(shape[:-1] + (len(R) if R.ndim == 3 else R.shape[-3], 3))
-    spec = "...iab,...ia->...ib" if inverse else "...iab,...ib->...ia"
-    return np.asarray(np.einsum(spec, R, vb).reshape(shape))
+def _to_body_axes(A: FloatArray, c: FloatArray, s: FloatArray, axis: int) -> FloatArray:
+    """``R^T`` applied along ``axis`` (1 or 2) of the stack ``A`` (n_s, n, ...): each DOF triple's
+    ``(u, v)`` turned by minus its body's angle (``c``, ``s`` (n_s, n_tr)); elementwise."""
+    shape = A.shape
+    if axis == 1:
+        Ab = A.reshape(shape[0], -1, 3, *shape[2:])
+        cb = c.reshape(c.shape + (1,) * (len(shape) - 2))
+        sb = s.reshape(cb.shape)
+        out = Ab.copy()
+        out[:, :, 0] = cb * Ab[:, :, 0] + sb * Ab[:, :, 1]
+        out[:, :, 1] = -sb * Ab[:, :, 0] + cb * Ab[:, :, 1]
+    else:
+        Ab = A.reshape(shape[0], shape[1], -1, 3)
+        cb, sb = c[:, None, :], s[:, None, :]
+        out = Ab.copy()
+        out[..., 0] = cb * Ab[..., 0] + sb * Ab[..., 1]
+        out[..., 1] = -sb * Ab[..., 0] + cb * Ab[..., 1]
+    return out.reshape(shape)
 
 
 def rotate_states(structure: InstantaneousStructure, states: list[StructureState], q: FloatArray) -> list[StructureState]:
     """The states in co-rotated coordinates ``z_c = R^T z`` (``q`` (n_s, 3 n_bodies) at the states),
-    all instants in one batched product."""
-    R = _rotations(triple_angles(structure, q))  # (n_s, n_tr, 3, 3)
-    ns, nt = R.shape[:2]
-    n = 3 * nt
+    all instants at once (``R^T A R`` of the block-diagonal rotations, elementwise)."""
+    ang = triple_angles(structure, q)
+    c, s = np.cos(ang), np.sin(ang)
 
     def turn(A: FloatArray) -> FloatArray:  # R^T A R, stacked
-        Ab = A.reshape(ns, nt, 3, nt, 3)
-        out = np.einsum("siab,siajc,sjcd->sibjd", R, Ab, R, optimize=True).reshape(ns, n, n)
+        out = _to_body_axes(_to_body_axes(A, c, s, 1), c, s, 2)
         return np.asarray(0.5 * (out + np.transpose(out, (0, 2, 1))))
 
     def back(v: FloatArray) -> FloatArray:  # R^T v, stacked
-        return np.asarray(np.einsum("siab,sia->sib", R, v.reshape(ns, nt, 3)).reshape(ns, n))
+        return rotate_triples(v, ang, inverse=True)
 
     M = turn(np.stack([st.M for st in states]))
     K = turn(np.stack([st.K for st in states]))
-    T = np.einsum("siab,siar->sibr", R, np.stack([st.T for st in states]).reshape(ns, nt, 3, -1)).reshape(ns, n, -1)
+    T = _to_body_axes(np.stack([st.T for st in states]), c, s, 1)
     P, Pg, Pe = (back(np.stack([getattr(st, f) for st in states])) for f in ("P", "P_gravity", "P_external"))
     return [
         StructureState(
@@ -95,4 +108,5 @@ def rotate_states(structure: InstantaneousStructure, states: list[StructureState
 
 def to_global(structure: InstantaneousStructure, q: FloatArray, z_c: FloatArray) -> FloatArray:
     """Global elastic displacements ``R(q) z_c`` from co-rotated ones, both (n_t, n_dof)."""
-    return _rotate_vector(z_c, _rotations(triple_angles(structure, q)), inverse=False)
+    return rotate_triples(z_c, triple_angles(structure, q))
+

@@ -51,6 +51,7 @@ from flexdyn.errors import ModelError
 from flexdyn.ked.base import KedSolver
 from flexdyn.ked.energy import EnergyLedger, modal_energy as _modal_energy
 from flexdyn.ked.linalg import modes, static_solver
+from flexdyn.ked.modal_samples import modal_samples
 from flexdyn.ked.system import Matrix, SegmentMatrices, same_segment_matrices
 
 FloatArray = NDArray[np.float64]
@@ -290,18 +291,8 @@ class ModalDuhamel(KedSolver):
         elif not np.any(taus):  # only the segment start: the state itself
             eta, etadot = eta0[None, :], etadot0[None, :]
             etaddot = (p - 2.0 * zeta * omega * etadot0 - omega * omega * eta0)[None, :]
-        else:
-            shape = (len(taus), len(omega))
-            tau = np.broadcast_to(taus[:, None], shape).copy()
-            cs = _transition(np.broadcast_to(omega, shape).copy(), np.broadcast_to(zeta, shape).copy(), tau, ramp=ramp)
-            eta = cs[0] * eta0 + cs[1] * etadot0 + cs[2] * p
-            etadot = cs[3] * eta0 + cs[4] * etadot0 + cs[5] * p
-            load = p + 0.0 * tau
-            if ramp:
-                eta = eta + cs[6] * r
-                etadot = etadot + cs[2] * r
-                load = load + r * tau
-            etaddot = load - 2.0 * zeta * omega * etadot - omega * omega * eta
+        else:  # the same coefficients at every sample, in one compiled pass (flexdyn.ked.modal_samples)
+            eta, etadot, etaddot = modal_samples(omega, zeta, taus, eta0, etadot0, p, r if ramp else None)
         self._eta, self._etadot = eta_end, etadot_end
         self.energy.loaded(_modal_energy(omega, eta_end, etadot_end) - energy_start, energy_start)
         corr_at = self._corr

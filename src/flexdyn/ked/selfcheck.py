@@ -53,7 +53,7 @@ class ErrorEstimate:
 
     def failure_message(self, capped: bool) -> str:
         more = (
-            "the rigid grid allows no more: give the case a smaller dt"
+            "the refinement reached KED's sample budget (flexdyn.ked.simulate.MAX_GRID_VALUES): some damping"
             if capped
             else f"more segments (--segments {2 * self.segments} or more)"
         )

@@ -71,61 +71,64 @@ from flexdyn.ked.system import SegmentMatrices, SegmentSequence
 from flexdyn.ked.threads import single_blas_thread
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.results import SimulationResult, SolverStats
+from flexdyn.rigid.dense_output import resample_motion
 from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion
 
 FloatArray = NDArray[np.float64]
 Split = Literal["quasi-static", "none"]
 Frame = Literal["co-rotated", "global"]
 
-__all__ = ["simulate_ked", "KedRun", "run_ked", "default_segments"]
+__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "refined_motion"]
 
-#: default number of segments with frozen matrices
-DEFAULT_SEGMENTS = 40
-
-
-def default_segments(duration: float, n_grid: int) -> int:
-    """Default segment count: 40, but at most half the rigid grid's intervals (so that every
-    segment has a grid sample at its middle for the held matrices).
-
-    Measured on the forging lift (tau = 20 s, all flexible, undamped; docs/_drafts/ked.md): the
-    maximum dynamic tong deviation is within 1 % of a 4x finer reference from 20 segments on;
-    the whole time history (the ringing started by the drive's acceleration step keeps its
-    phase over 55 periods) within 6 % with 40, 3 % with 100 and 0.5 % with 200 segments.
-    ``duration`` (s) is accepted for future rules."""
-    del duration
-    return max(1, min((n_grid - 1) // 2, DEFAULT_SEGMENTS))
-
-
-def static_responses_and_modes(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
-    """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` and
-    the mass-normalised modes of every
-    state, in batched LAPACK calls (Cholesky of ``T^T M T``, standard symmetric eigenproblem of
-    ``L^-1 (T^T K T) L^-T``)."""
+def _reduced(states: list[StructureState], which: str) -> tuple[FloatArray, FloatArray]:
+    """``(T, T^T A T)`` stacked over ``states``, ``A`` their ``M`` or ``K`` (symmetrised)."""
     T = np.stack([s.T for s in states])
-    M = np.stack([s.M for s in states])
-    K = np.stack([s.K for s in states])
-    Tt = np.transpose(T, (0, 2, 1))
-    Mr = Tt @ M @ T
-    Kr = Tt @ K @ T
-    Mr = 0.5 * (Mr + np.transpose(Mr, (0, 2, 1)))
-    Kr = 0.5 * (Kr + np.transpose(Kr, (0, 2, 1)))
-    rhs = np.stack([np.stack([s.P, s.P_gravity, s.P_gravity + s.P_external], axis=1) for s in states])  # (n_s, n, 3)
+    A = np.stack([getattr(s, which) for s in states])
+    Ar = np.transpose(T, (0, 2, 1)) @ A @ T
+    return T, 0.5 * (Ar + np.transpose(Ar, (0, 2, 1)))
+
+
+def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
     try:
-        Lk = np.linalg.cholesky(Kr)
-        Lm = np.linalg.cholesky(Mr)
+        return np.asarray(np.linalg.cholesky(A))
     except np.linalg.LinAlgError as exc:
-        bad = next((s.label for s, k_, m_ in zip(states, Kr, Mr) if np.linalg.eigvalsh(k_)[0] <= 0 or np.linalg.eigvalsh(m_)[0] <= 0), "?")
+        bad = next((s.label for s, a in zip(states, A) if np.linalg.eigvalsh(a)[0] <= 0), "?")
         raise SolverError(
             f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode or a massless DOF"
         ) from exc
-    y = np.linalg.solve(np.transpose(Lk, (0, 2, 1)), np.linalg.solve(Lk, Tt @ rhs))
+
+
+def static_responses(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` of
+    every state (batched Cholesky of ``T^T K T``), each (n_states, n_dof)."""
+    T, Kr = _reduced(states, "K")
+    rhs = np.stack([np.stack([s.P, s.P_gravity, s.P_gravity + s.P_external], axis=1) for s in states])  # (n_s, n, 3)
+    Lk = _cholesky(Kr, states)
+    y = np.linalg.solve(np.transpose(Lk, (0, 2, 1)), np.linalg.solve(Lk, np.transpose(T, (0, 2, 1)) @ rhs))
     z = T @ y
-    Linv = np.linalg.inv(Lm)
+    return z[:, :, 0], z[:, :, 1], z[:, :, 2]
+
+
+def natural_modes(states: list[StructureState]) -> list[tuple[FloatArray, FloatArray]]:
+    """Natural angular frequencies (rad/s) and mass-normalised modes (in the full coordinates) of
+    every state: batched Cholesky of ``T^T M T`` and the standard symmetric eigenproblem of
+    ``L^-1 (T^T K T) L^-T``."""
+    T, Mr = _reduced(states, "M")
+    _, Kr = _reduced(states, "K")
+    Linv = np.linalg.inv(_cholesky(Mr, states))
     A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
     lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
+    if np.any(lam[:, 0] <= 0):
+        bad = states[int(np.argmax(lam[:, 0] <= 0))].label
+        raise SolverError(f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode")
     phi = T @ (np.transpose(Linv, (0, 2, 1)) @ V)
     omega = np.sqrt(np.clip(lam, 0.0, None))
-    return z[:, :, 0], z[:, :, 1], z[:, :, 2], [(omega[i], phi[i]) for i in range(len(states))]
+    return [(omega[i], phi[i]) for i in range(len(states))]
+
+
+def static_responses_and_modes(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
+    """`static_responses` and `natural_modes` of every state."""
+    return (*static_responses(states), natural_modes(states))
 
 
 def acceleration_jumps(qdd: FloatArray, *, ratio: float = 20.0) -> NDArray[np.int64]:
@@ -184,6 +187,19 @@ def prepared_states(
     return states
 
 
+def _motion_at(rigid: RigidMotion, times: FloatArray) -> tuple[RigidMotion, NDArray[np.int64]]:
+    """``(motion, rows)`` with ``motion.time[rows] == times``: the rigid motion itself where every
+    instant is a grid sample, else its dense output (`flexdyn.rigid.dense_output`) there."""
+    rows = np.searchsorted(rigid.time, times)
+    rows = np.clip(rows, 0, len(rigid.time) - 1)
+    if np.array_equal(rigid.time[rows], times):
+        return rigid, rows.astype(np.int64)
+    padded = times if len(times) >= 2 else np.array([times[0], rigid.time[-1] if times[0] < rigid.time[-1] else rigid.time[0]])
+    order = np.argsort(padded)
+    motion = resample_motion(rigid, padded[order])
+    return motion, np.argsort(order)[: len(times)].astype(np.int64)
+
+
 class _States:
     """A `KedSystem` over precomputed structures: ``boundary[k]`` at the segment boundaries
     ``times[k]`` (their loads), ``held[k]`` anywhere inside segment k (the held matrices)."""
@@ -209,23 +225,60 @@ class _States:
 class KedRun:
     """Everything a KED run computed, before it is flattened into a `SimulationResult`.
 
-    Attributes: ``structure``, ``rigid`` (`RigidMotion`), ``segment_index`` (indices of the
-    segment boundaries in the rigid grid), ``time`` (output grid, s), ``z``, ``zdot`` (elastic
-    displacements (m, rad) and velocities, (n_t, n_dof)), ``z_static`` (sag under gravity
-    alone, (n_t, n_dof)), ``omega`` (rad/s, (n_seg, n_modes)), ``options``, ``stats``.
+    Attributes: ``structure``, ``rigid`` (`RigidMotion`), ``segment_times`` (the segment
+    boundaries, s), ``time`` (output grid, s), ``elastic`` (the elastic displacements (m, rad),
+    velocities, accelerations and the sag under gravity alone, each (n_t, n_dof), in the
+    integrator's coordinates: co-rotated if ``options["frame"]`` is, `flexdyn.ked.corotation`),
+    ``omega`` (rad/s, (n_seg, n_modes)), ``options``, ``stats``, ``reactions``
+    (`with_reactions`), ``held`` and ``boundary`` (the structures the integrator held on each
+    segment and those at the boundaries, in its coordinates). ``z``, ``zdot``, ``zddot``,
+    ``z_static``: the same in global axes, turned on first use (a self-check run needs ``z`` only).
     """
 
     structure: InstantaneousStructure
     rigid: RigidMotion
-    segment_index: NDArray[np.int64]
+    segment_times: FloatArray
     time: FloatArray
-    z: FloatArray
-    zdot: FloatArray
-    z_static: FloatArray
+    elastic: dict[str, FloatArray]
     omega: FloatArray
     options: dict[str, Any]
     stats: SolverStats
+    held: list[StructureState]
+    boundary: list[StructureState]
     reactions: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
+    _global: dict[str, FloatArray] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def _in_global_axes(self, name: str) -> FloatArray:
+        if name not in self._global:
+            local = self.elastic[name]
+            corotated = self.options["frame"] == "co-rotated"
+            self._global[name] = to_global(self.structure, self.rigid.q, local) if corotated else local
+        return self._global[name]
+
+    @property
+    def z(self) -> FloatArray:
+        return self._in_global_axes("z")
+
+    @property
+    def zdot(self) -> FloatArray:
+        return self._in_global_axes("zdot")
+
+    @property
+    def zddot(self) -> FloatArray:
+        return self._in_global_axes("zddot")
+
+    @property
+    def z_static(self) -> FloatArray:
+        return self._in_global_axes("z_static")
+
+
+def with_reactions(run: KedRun) -> KedRun:
+    """``run`` with its joint and cylinder forces (`flexdyn.ked.reactions`: rigid plus elastic
+    inertia) at its output times."""
+    # the held structures act on the integrator's coordinates
+    mu = constraint_forces(run.structure, run.rigid.q, run.held, run.boundary, run.segment_times, run.time,
+                           run.elastic["z"], run.elastic["zddot"], corotated=run.options["frame"] == "co-rotated")
+    return dataclasses.replace(run, reactions=split_reactions(run.structure, mu))
 
 
 def run_ked(
@@ -267,12 +320,15 @@ def run_ked(
     elif rigid.case.name != case_obj.name or rigid.mechanism is not mechanism:
         raise ModelError(f"KED: the rigid motion given is of case '{rigid.case.name}', not '{case_obj.name}'")
     build_start = _time.perf_counter()
-    if cache is not None and "structure" in cache:
-        structure = cache["structure"]
-    else:
-        structure = build_structure(mechanism, case_obj, flexible)
-        if cache is not None:
-            cache["structure"] = structure
+    # the cache (`run_ked_checked`) keeps the structures, and per rigid motion the prepared instants
+    cache = {} if cache is None else cache
+    flex_key = flexible if isinstance(flexible, str) else tuple(flexible)
+    structures = cache.setdefault("structures", {})
+    if (case_obj.name, flex_key) not in structures:
+        structures[(case_obj.name, flex_key)] = build_structure(mechanism, case_obj, flexible)
+    structure = structures[(case_obj.name, flex_key)]
+    if cache.get("rigid") is not rigid:
+        cache["rigid"], cache["instants"] = rigid, {}
     grid = rigid.time
     n_t = len(grid)
     if n_t < 2:
@@ -280,7 +336,7 @@ def run_ked(
     capped = False
     if n_segments is None:  # from the bodies' rotations (flexdyn.ked.resolution), on the grid
         wanted = segments_for_motion(rigid, max_rotation)
-        n_seg = min(wanted, max(1, (n_t - 1) // 2))
+        n_seg = min(wanted, n_t - 1)
         capped = n_seg < wanted
     else:
         n_seg = int(n_segments)
@@ -296,28 +352,44 @@ def run_ked(
 
         bar = tqdm(total=2 * len(idx), desc=f"ked {case_obj.name} ({structure.n_dof} DOF)", unit="seg", leave=False, disable=None)
 
-    # matrices are held at each segment's middle sample (second order in the segment length;
-    # a one-interval segment holds its start), loads are taken at the boundaries
-    mid = (idx[:-1] + idx[1:]) // 2 if hold == "midpoint" else idx[:-1].copy()
-    every = np.unique(np.concatenate([idx, mid]))
-    known = {} if cache is None else cache.setdefault("rows", {})
-    todo = np.array([r for r in every if int(r) not in known], dtype=np.int64)
-    if len(todo):
-        with single_blas_thread(structure.n_dof <= 1000):
-            fresh = prepared_states(structure, rigid, todo, frame=frame, geometric=geometric, centrifugal=centrifugal)
-            zq_new, zg_new, zr_new, modes_new = static_responses_and_modes(fresh)
-        for i, r in enumerate(todo):
-            known[int(r)] = (fresh[i], zq_new[i], zg_new[i], zr_new[i], modes_new[i])
-    all_states = [known[int(r)][0] for r in every]
-    zq_all, zg_all, zr_all = (np.stack([known[int(r)][j] for r in every]) for j in (1, 2, 3))
-    modes_all = [known[int(r)][4] for r in every]
-    at_b = np.searchsorted(every, idx)
-    at_m = np.searchsorted(every, mid)
-    states = [all_states[i] for i in at_b]
-    z_qs, z_grav, z_rest = zq_all[at_b], zg_all[at_b], zr_all[at_b]
-    held_states = [all_states[i] for i in at_m]
-    held_modes = [modes_all[i] for i in at_m]
-    modes = [modes_all[i] for i in at_b]
+    # matrices are held at each segment's middle (second order in the segment length; off the
+    # grid, the rigid motion's dense output gives the instant), loads are taken at the boundaries
+    mid_t = 0.5 * (seg_t[:-1] + seg_t[1:]) if hold == "midpoint" else seg_t[:-1].copy()
+    every_t = np.unique(np.concatenate([seg_t, mid_t]))
+    known = cache["instants"].setdefault((flex_key, frame, geometric, centrifugal), {})
+    todo_t = np.array([t for t in every_t if float(t) not in known])
+    with single_blas_thread(structure.n_dof <= 1000):
+        if len(todo_t):
+            motion, rows = _motion_at(rigid, todo_t)
+            fresh = prepared_states(structure, motion, rows, frame=frame, geometric=geometric, centrifugal=centrifugal)
+            known.update({float(t): {"state": fresh[i]} for i, t in enumerate(todo_t)})
+
+        def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
+            missing = [float(t) for t in times if what not in known[float(t)]]
+            if missing:
+                sts = [known[t]["state"] for t in missing]
+                values = list(zip(*static_responses(sts))) if what == "static" else natural_modes(sts)
+                for t, v in zip(missing, values):
+                    known[t][what] = v
+
+        # the static responses are needed at the boundaries (loads, split), the modes where the
+        # matrices are held, at both ends of a jump interval, at the boundaries of a damped split
+        # (its residual load) and everywhere where the modes kept are chosen (`mode_cutoff`)
+        fill(seg_t, "static")
+        zeta_opt = solver_options.get("damping_ratio", 0.0)
+        damped = bool(np.any(np.atleast_1d(np.asarray(zeta_opt, dtype=float)) > 0))
+        choose_modes = (solver == "modal" and "n_modes" not in solver_options and mode_cutoff is not None
+                        and not broadband_start(rigid, jumps, initial_state))
+        jump_ends = np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1))
+        if solver == "modal":
+            fill(mid_t, "modes")
+            fill(every_t if choose_modes else seg_t if damped else seg_t[np.concatenate([jump_ends, jump_ends + 1])], "modes")
+    states = [known[float(t)]["state"] for t in seg_t]
+    z_qs, z_grav, z_rest = (np.stack([known[float(t)]["static"][j] for t in seg_t]) for j in range(3))
+    held_states = [known[float(t)]["state"] for t in mid_t]
+    held_modes = [known[float(t)].get("modes") for t in mid_t]
+    modes = [known[float(t)].get("modes") for t in seg_t]
+    modes_all = [known[float(t)].get("modes") for t in every_t]
     if bar is not None:
         bar.update(len(idx))
     build_time = _time.perf_counter() - build_start
@@ -350,7 +422,7 @@ def run_ked(
     else:
         z_now, v_now = np.zeros(n), np.zeros(n)
     opts = dict(solver_options)
-    if solver == "modal" and "n_modes" not in opts and mode_cutoff is not None and not broadband_start(rigid, jumps, initial_state):
+    if choose_modes:
         # modes far above the motion's rate answer it quasi-statically (through z_s)
         opts["n_modes"] = modes_below_cutoff(np.array([m[0] for m in modes_all]), mode_cutoff * fastest_rate(rigid))
         if split != "quasi-static":
@@ -362,7 +434,6 @@ def run_ked(
     if solver == "newmark":
         opts.setdefault("n_frequencies", min(n_frequencies, states[0].T.shape[1]))
     last_options: dict[str, Any] = {}
-    zeta_opt = solver_options.get("damping_ratio", 0.0)
     zeta_arr = np.atleast_1d(np.asarray(zeta_opt, dtype=float))
     zeta: FloatArray | None = zeta_arr if np.any(zeta_arr > 0) else None
     jump_times: list[float] = []
@@ -396,7 +467,7 @@ def run_ked(
             continue
         use_split = kind == "split"
         held = [held_states[j] for j in range(p0, p1)]
-        held_t = grid[mid[p0:p1]]
+        held_t = mid_t[p0:p1]
         if use_split:
             # z = z_s + w with the quasi-static response z_s = K^-1 P (spline): the held
             # matrices then act on the small remainder w only; its load -M z_s'' (- C z_s')
@@ -460,13 +531,6 @@ def run_ked(
         growth = max(growth, float(response.options.get("energy_growth_ratio", 0.0)))
     if bar is not None:
         bar.close()
-    mu = (
-        constraint_forces(structure, rigid.q, held_states, states, seg_t, grid, z, zddot, corotated=frame == "co-rotated")
-        if reactions
-        else np.zeros((n_t, 0))
-    )
-    if frame == "co-rotated":  # back to global axes (the rates without the frame's turning)
-        z, zdot, z_static = (to_global(structure, rigid.q, a) for a in (z, zdot, z_static))
     omega = np.vstack(omegas)
     stats = SolverStats(
         steps=steps,
@@ -480,14 +544,12 @@ def run_ked(
             f"structure {build_time:.3f} s"
         ),
     )
-    return KedRun(
+    run = KedRun(
         structure=structure,
         rigid=rigid,
-        segment_index=idx,
+        segment_times=seg_t,
         time=grid,
-        z=z,
-        zdot=zdot,
-        z_static=z_static,
+        elastic={"z": z, "zdot": zdot, "zddot": zddot, "z_static": z_static},
         omega=omega,
         options={
             "flexible": list(structure.flexible_members + structure.flexible_cylinders),
@@ -509,8 +571,10 @@ def run_ked(
             **{k: v for k, v in last_options.items() if k not in ("hold", "load") and not k.startswith("energy_")},
         },
         stats=stats,
-        reactions=split_reactions(structure, mu) if reactions else {},
+        held=held_states,
+        boundary=states,
     )
+    return with_reactions(run) if reactions else run
 
 
 def point_displacements(structure: InstantaneousStructure, q: FloatArray, z: FloatArray, point: str) -> FloatArray:
@@ -554,9 +618,11 @@ def cylinder_elastic(run: KedRun) -> dict[str, tuple[FloatArray, FloatArray]]:
     return out
 
 
-def to_result(run: KedRun, *, field_every: int = 1) -> SimulationResult:
+def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> SimulationResult:
     """Flatten a `KedRun` into a `SimulationResult` (method ``"ked"``; signals in the module
-    docstring; the mesh fields, `flexdyn.ked.fields`, on every ``field_every``-th instant)."""
+    docstring; the mesh fields, `flexdyn.ked.fields`, on every ``field_every``-th instant).
+    ``fields=False`` leaves out what needs the section forces: the ``stress_vm_max`` signals and
+    the mesh fields (a study that reports paths only)."""
     st, rigid = run.structure, run.rigid
     mech = st.mechanism
     signals: dict[str, FloatArray] = {}
@@ -586,9 +652,9 @@ def to_result(run: KedRun, *, field_every: int = 1) -> SimulationResult:
         signals[f"cylinder_force:{c.name}"] = F
         signals[f"cylinder_pressure:{c.name}"] = np.where(F < 0, -F / c.piston_area, F / c.annulus_area)
         units.update({f"cylinder_length:{c.name}": "m", f"cylinder_force:{c.name}": "N", f"cylinder_pressure:{c.name}": "Pa"})
-    forces = element_section_forces(st, rigid.q, run.z)  # (n_t, n_el, 6)
+    forces = element_section_forces(st, rigid.q, run.z) if fields else np.zeros((len(run.time), 0, 6))  # (n_t, n_el, 6)
     el_vm = np.full(forces.shape[:2], np.nan)
-    if len(st.el_nodes):
+    if fields and len(st.el_nodes):
         for member in st.flexible_members:
             sel = np.array([m == member for m in st.el_member])
             section = st.el_section[int(np.flatnonzero(sel)[0])]
@@ -603,7 +669,7 @@ def to_result(run: KedRun, *, field_every: int = 1) -> SimulationResult:
             signals[name] = value
             units[name] = "N" if name.startswith("joint_force:") else "N m"
     # frequencies: each output sample takes its segment's structure
-    seg_t = run.time[run.segment_index]
+    seg_t = run.segment_times
     seg_of = np.clip(np.searchsorted(seg_t, run.time, side="right") - 1, 0, len(seg_t) - 2)
     n_freq = min(run.omega.shape[1], 6)
     for k in range(n_freq):
@@ -621,8 +687,8 @@ def to_result(run: KedRun, *, field_every: int = 1) -> SimulationResult:
         **run.options,
     }
     cyl_forces = {c.name: signals[f"cylinder_force:{c.name}"] for c in mech.cylinders}
-    fields = ked_fields(run, paths, forces, el_vm, cyl_forces, every=field_every)
-    return SimulationResult(method="ked", time=run.time, signals=signals, units=units, meta=meta, stats=run.stats, fields=fields)
+    mesh = ked_fields(run, paths, forces, el_vm, cyl_forces, every=field_every) if fields else None
+    return SimulationResult(method="ked", time=run.time, signals=signals, units=units, meta=meta, stats=run.stats, fields=mesh)
 
 
 def point_deviations(run: KedRun) -> dict[str, FloatArray]:
@@ -633,6 +699,35 @@ def point_deviations(run: KedRun) -> dict[str, FloatArray]:
 Check = Literal["auto", "error", "warn", "off"]
 
 
+#: the finest rigid grid the self-check may resample to, in samples times DOFs (each of z, z',
+#: z'' and the static sag then takes at most ~100 MB)
+MAX_GRID_VALUES = 12_000_000
+
+
+def refined_motion(rigid: RigidMotion, n_segments: int) -> tuple[RigidMotion, int]:
+    """The rigid motion on a grid with room for ``n_segments`` (segment boundaries are grid
+    samples): each interval of ``rigid``'s grid cut into ``f`` equal ones by its dense output
+    (`flexdyn.rigid.dense_output`), ``f`` the smallest factor that gives ``n_segments``
+    intervals; returns ``(motion, f)`` (``rigid`` itself for ``f = 1``). Every ``f``-th sample of
+    the refined grid is a sample of the original one."""
+    n_int = len(rigid.time) - 1
+    f = max(1, -(-int(n_segments) // n_int))
+    if f == 1:
+        return rigid, 1
+    t = rigid.time
+    frac = np.arange(f) / f
+    fine = np.concatenate([(t[:-1, None] + frac[None, :] * np.diff(t)[:, None]).ravel(), t[-1:]])
+    return resample_motion(rigid, fine), f
+
+
+def _subsampled(run: KedRun, rigid: RigidMotion, f: int) -> KedRun:
+    """A run on a refined grid (`refined_motion`) back on ``rigid``'s grid (every ``f``-th sample)."""
+    if f == 1:
+        return run
+    pick = slice(None, None, f)
+    return dataclasses.replace(run, rigid=rigid, time=run.time[pick], elastic={k: v[pick] for k, v in run.elastic.items()})
+
+
 def run_ked_checked(
     mechanism: Mechanism,
     case: str | LoadCase | None = None,
@@ -640,17 +735,27 @@ def run_ked_checked(
     n_segments: int | None = None,
     tolerance: float = DEFAULT_TOLERANCE,
     check: Check = "auto",
+    rigid: RigidMotion | None = None,
+    reactions: bool = True,
+    progress: bool = False,
+    cache: dict[str, Any] | None = None,
     **options: Any,
 ) -> KedRun:
-    """`run_ked` with its self-check (`flexdyn.ked.selfcheck`): the run is repeated with half the
-    segments and the change of the named points' deviations estimates its error. With the
-    default segments (``n_segments=None``) the segments are doubled until the estimate is
-    within ``tolerance`` (as far as the rigid grid allows). ``check="error"`` raises
-    `SolverError` if it stays above (naming the point, its member, the time and the remedy);
-    ``"warn"`` returns the run marked unsuccessful (and warns); ``"off"`` skips the check;
-    ``"auto"`` (default) is ``"error"`` for the default segments and ``"warn"`` for segments the
-    caller chose (a sweep over a fixed segment count keeps its rows, each marked) or when the
-    rigid grid caps the segments (the remedy is the case's dt)."""
+    """`run_ked` with its self-check (`flexdyn.ked.selfcheck`): the run is compared with one of
+    half the segments (same modes, same rigid motion) and the change of the named points'
+    deviations estimates its error. With the default segments (``n_segments=None``) the segments
+    are doubled until the estimate is within ``tolerance``; each doubling's half-segment twin is
+    the run before it. Where the rigid grid has no room for the segments (a sample at each
+    segment's middle), KED runs on the rigid motion's dense output (`refined_motion`) and
+    reports on the case's grid. ``check="error"`` raises `SolverError` if the estimate stays
+    above the tolerance (naming the point, its member, the time and the remedy); ``"warn"``
+    returns the run marked unsuccessful (and warns); ``"off"`` skips the check; ``"auto"``
+    (default) is ``"error"`` for the default segments and ``"warn"`` for segments the caller
+    chose (a sweep over a fixed segment count keeps its rows, each marked) or when the sample
+    budget (`MAX_GRID_VALUES`) caps the refinement. Joint forces (``reactions``) are computed
+    for the returned run only. ``cache``: a dict kept by the caller across runs on the same
+    rigid motion (structures and prepared instants are shared; several flexibility choices or
+    initial states of one case then build each instant once)."""
     if check not in ("auto", "error", "warn", "off"):
         raise ModelError(f"KED: check = {check!r} must be 'auto', 'error', 'warn' or 'off'")
     check_given = check
@@ -658,46 +763,71 @@ def run_ked_checked(
         check = "error" if n_segments is None else "warn"
     if not (isinstance(tolerance, (int, float)) and 0 < tolerance < 1):
         raise ModelError(f"KED: tolerance = {tolerance!r} must be a number in (0, 1) (relative to the peak deviation)")
-    # the runs of the check share the structure and the prepared instants of the rigid grid
-    # (the half-segment run's instants are mostly the full run's boundaries)
-    cache: dict[str, Any] = {}
-    run = run_ked(mechanism, case, n_segments=n_segments, cache=cache, **options)
-    if check == "off":
-        return run
-    options["rigid"] = run.rigid
-    options["cache"] = cache
-    carriers = {p: (c[0] if (c := mechanism.carriers(p)) else "ground") for p in mechanism.points}
-    capped = bool(run.options["segments_capped_by_grid"])
-    limit = max(1, (len(run.time) - 1) // 2)
-    while True:
+    case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
+    if rigid is None:
+        rigid = solve_rigid_motion(mechanism, case_obj.name, progress=progress)
+    if len(rigid.time) < 2:
+        raise ModelError(f"KED: case '{case_obj.name}' has {len(rigid.time)} time samples; need at least 2")
+    if n_segments is not None and not (isinstance(n_segments, (int, np.integer)) and n_segments >= 1):
+        raise ModelError(f"KED: n_segments = {n_segments!r} must be a positive integer")
+    n_dof_guess = 3 * len(mechanism.bodies)  # a lower bound until the structure is built
+    # the runs share the structure and, per grid, the prepared instants (a half-segment run's
+    # instants are mostly the full run's boundaries)
+    caches: dict[int, dict[str, Any]] = {1: {} if cache is None else cache}
+    structures = caches[1].setdefault("structures", {})
+    n_dof = n_dof_guess
+
+    def budget() -> int:
+        return max(1, MAX_GRID_VALUES // max(n_dof, 1) - 1)
+
+    def run_at(n: int) -> KedRun:
+        nonlocal n_dof
+        motion, f = refined_motion(rigid, n)
+        out = run_ked(mechanism, case_obj, n_segments=n, rigid=motion, cache=caches.setdefault(f, {"structures": structures}),
+                      reactions=False, progress=progress, **options)
+        n_dof = out.structure.n_dof
+        out.options["rigid_grid_refinement"] = f
+        return _subsampled(out, rigid, f)
+
+    n_first = n_segments if n_segments is not None else segments_for_motion(rigid, options.get("max_rotation", MAX_ROTATION))
+    run = run_at(min(int(n_first), budget()) if n_segments is None else int(n_first))
+    capped = n_segments is None and int(n_first) > budget()
+    run.options["segments_capped_by_grid"] = capped
+    if check != "off":
+        if run.options["solver"] == "modal" and "n_modes" not in options:
+            # the same modes in every run: the change is the segments' alone
+            options["n_modes"] = run.options["n_modes_kept"]
+        carriers = {p: (c[0] if (c := mechanism.carriers(p)) else "ground") for p in mechanism.points}
         n = int(run.options["n_segments"])
-        coarse_options = dict(options)
-        if run.options["solver"] == "modal":  # the same modes: the change is the segments' alone
-            coarse_options.setdefault("n_modes", run.options["n_modes_kept"])
-        coarse = run_ked(mechanism, case, n_segments=max(1, n // 2), reactions=False, **coarse_options)
-        estimate = estimate_error(
-            point_deviations(run), point_deviations(coarse), run.time, carriers,
-            tolerance=tolerance, segments=n, coarse_segments=int(coarse.options["n_segments"]),
-        )
-        if estimate.ok or n_segments is not None or n >= limit:
-            break
-        run = run_ked(mechanism, case, n_segments=min(2 * n, limit), **options)
-        capped = capped or 2 * n > limit
-    run.options.update(estimate.as_meta())
-    run.options["check"] = check
-    if not estimate.ok:
-        grid_bound = capped and n >= limit
-        message = estimate.failure_message(grid_bound)
-        if grid_bound and check_given == "auto":  # the case's grid, not KED, is what limits it
-            check = "warn"
-        if check == "error":
-            raise SolverError(message, time=estimate.time_s)
-        run.stats.success = False
-        run.stats.message = f"{run.stats.message}; {message}"
-        warnings.warn(message, RuntimeWarning, stacklevel=3)
-    else:
-        run.stats.message = f"{run.stats.message}; estimated error {100 * estimate.value:.2g} % of the peak deviation"
-    return run
+        coarse = run_at(max(1, int(n_first) // 2))
+        while True:
+            estimate = estimate_error(
+                point_deviations(run), point_deviations(coarse), run.time, carriers,
+                tolerance=tolerance, segments=n, coarse_segments=int(coarse.options["n_segments"]),
+            )
+            if estimate.ok or n_segments is not None:
+                break
+            if 2 * int(n_first) > budget():
+                capped = True
+                break
+            n_first *= 2
+            coarse, run = run, run_at(int(n_first))
+            n = int(run.options["n_segments"])
+        run.options.update(estimate.as_meta())
+        run.options["check"] = check
+        run.options["segments_capped_by_grid"] = capped
+        if not estimate.ok:
+            message = estimate.failure_message(capped)
+            if capped and check_given == "auto":  # the sample budget, not KED, is what limits it
+                check = "warn"
+            if check == "error":
+                raise SolverError(message, time=estimate.time_s)
+            run.stats.success = False
+            run.stats.message = f"{run.stats.message}; {message}"
+            warnings.warn(message, RuntimeWarning, stacklevel=3)
+        else:
+            run.stats.message = f"{run.stats.message}; estimated error {100 * estimate.value:.2g} % of the peak deviation"
+    return with_reactions(run) if reactions else run
 
 
 def simulate_ked(
@@ -718,6 +848,7 @@ def simulate_ked(
     geometric: bool = True,
     tolerance: float = DEFAULT_TOLERANCE,
     check: Check = "auto",
+    fields: bool = True,
     **solver_options: Any,
 ) -> SimulationResult:
     """Kineto-elastodynamic (KED) response of a planar mechanism in a load case.
@@ -797,7 +928,7 @@ def simulate_ked(
         check=check,
         **solver_options,
     )
-    return to_result(run)
+    return to_result(run, fields=fields)
 
 
 def frequencies_along_motion(

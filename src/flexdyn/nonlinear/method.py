@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -126,6 +126,19 @@ def member_beams(member: Any, points: dict[str, FloatArray]
         local = (float(d @ e), float(-d[0] * e[1] + d[1] * e[0]))  # in the beam frame (x along e)
         anchors[p] = Anchor(body=node.body, end=node.end, offset=local) if np.hypot(*local) > 1e-12 * length else node
     return pieces, anchors, welds
+
+
+def _remember_last(stiffness: Callable[[float], float]) -> Callable[[float], float]:
+    """``stiffness`` (a pure function of the piston length) with a one-entry memory: every Newton
+    iteration of a step asks for the oil column's stiffness at the same prescribed length."""
+    last: list[float] = [math.nan, math.nan]
+
+    def remembered(length: float) -> float:
+        if length != last[0]:
+            last[0], last[1] = length, float(np.asarray(stiffness(length)).reshape(-1)[0])
+        return last[1]
+
+    return remembered
 
 
 def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all", rayleigh_beta: float = 0.0,
@@ -241,7 +254,7 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
             pass  # the missing anchor is reported above; building the element would hide it
         elif c.name in flex_cylinders:
             springs.append(CompliantCylinder(name=c.name, b=b, a=a, ground_point=gp, length=length,
-                                             stiffness=c.stiffness, damping=cylinder_damping))
+                                             stiffness=_remember_last(c.stiffness), damping=cylinder_damping))
         else:
             distances.append(DistanceConstraint(name=c.name, b=b, a=a, ground_point=gp, length=length))
         if c.base_body is not None:

@@ -90,19 +90,24 @@ def leaning_case(mechanism: Mechanism, position: str, n_intervals: int) -> LoadC
 SELF_CHECK: Literal["warn"] = "warn"
 
 
-def _ked_variants(mechanism: Mechanism, case: str, motion: RigidMotion, *, undeformed: bool) -> dict[str, SimulationResult]:
-    runs = {
-        choice: simulate_ked(mechanism, case, flexible=choice, rigid=motion, check=SELF_CHECK) for choice in FLEXIBLE_CHOICES
-    }
+def _ked_variants(mechanism: Mechanism, case: str, motion: RigidMotion, *, undeformed: bool, mesh: bool
+                  ) -> dict[str, SimulationResult]:
+    # the variants of one case share the structures and the prepared instants (`cache`); the
+    # study reports no joint forces and no stresses, so none are recovered (the mesh fields only
+    # for the run it exports, ``mesh``: all flexible)
+    shared: dict[str, Any] = {}
+
+    def ked(flexible: str, fields: bool = False, **options: Any) -> SimulationResult:
+        return simulate_ked(mechanism, case, flexible=flexible, rigid=motion, check=SELF_CHECK, cache=shared,
+                            reactions=False, fields=fields, **options)
+
+    runs = {choice: ked(choice, fields=mesh and choice == "all") for choice in FLEXIBLE_CHOICES}
     # the seed's structure (no geometric stiffness) beside it: what the geometric stiffness changes
-    runs["all_no_geometric"] = simulate_ked(mechanism, case, flexible="all", rigid=motion, geometric=False, check=SELF_CHECK)
+    runs["all_no_geometric"] = ked("all", geometric=False)
     if undeformed:
-        runs["all_undeformed"] = simulate_ked(mechanism, case, flexible="all", rigid=motion, initial_state="undeformed", check=SELF_CHECK)
+        runs["all_undeformed"] = ked("all", initial_state="undeformed")
         # the same naive start on a machine with some damping: where the "initial stage" goes
-        runs["all_undeformed_damped"] = simulate_ked(
-            mechanism, case, flexible="all", rigid=motion, initial_state="undeformed", damping_ratio=COMPARISON_DAMPING,
-            check=SELF_CHECK,
-        )
+        runs["all_undeformed_damped"] = ked("all", initial_state="undeformed", damping_ratio=COMPARISON_DAMPING)
     return runs
 
 
@@ -129,7 +134,8 @@ def run_cases(mechanism: Mechanism, *, quick: bool = False, progress: bool = Tru
                 position=position,
                 rigid=to_result(motion),
             )
-            runs.ked = _ked_variants(mechanism, case.name, motion, undeformed=kind == "lifting")
+            runs.ked = _ked_variants(mechanism, case.name, motion, undeformed=kind == "lifting",
+                                     mesh=kind == "lifting" and tau == min(TAUS_S))
             out.append(runs)
             advance()
     return out

@@ -1,0 +1,106 @@
+"""The modal Duhamel response at the output samples inside a segment, compiled (numba).
+
+`flexdyn.ked.modal.ModalDuhamel` evaluates each kept mode's exact response at every output
+sample of a segment. In numpy that is some twenty passes over (samples x modes) arrays (the
+transition coefficients, then the state); this kernel does it in one pass per mode, with the
+same formulas (`flexdyn.ked.modal._transition`): the closed form for ``omega tau >= 0.5`` and the
+Taylor series of the step and ramp responses below, so that it stays exact to round-off as
+``omega tau -> 0`` (tests/test_ked_integrators.py compares it with `duhamel_coefficients`).
+The forging study evaluates some 10^7 mode-samples; the kernel takes them from ~45 % of the
+KED integration's time to a few per cent (docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["modal_samples"]
+
+_SERIES_LIMIT = 0.5  # as flexdyn.ked.modal._SERIES_LIMIT
+_SERIES_TERMS = 20
+
+
+@numba.njit(cache=True, nogil=True)
+def _samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatArray, etadot0: FloatArray,
+             p: FloatArray, r: FloatArray, ramp: bool,
+             eta: FloatArray, etadot: FloatArray, etaddot: FloatArray) -> None:  # pragma: no cover (compiled)
+    m = omega.shape[0]
+    n = taus.shape[0]
+    t2 = np.empty(_SERIES_TERMS)
+    t3 = np.empty(_SERIES_TERMS)
+    for i in range(m):
+        w = omega[i]
+        z = zeta[i]
+        wd = w * math.sqrt(1.0 - z * z)
+        w2 = w * w
+        # series coefficients eps_j / (j + 2)!, eps_j / (j + 3)! (flexdyn.ked.modal._series)
+        eps_prev, eps = 0.0, 1.0
+        f2, f3 = 2.0, 6.0
+        for j in range(_SERIES_TERMS):
+            t2[j] = eps / f2
+            t3[j] = eps / f3
+            eps_prev, eps = eps, -2.0 * z * eps - eps_prev
+            f2 *= j + 3.0
+            f3 *= j + 4.0
+        for k in range(n):
+            tau = taus[k]
+            if tau == 0.0:
+                e_ = 1.0
+                c = 1.0
+                s = 0.0
+            else:
+                e_ = math.exp(-z * w * tau)
+                x = wd * tau
+                c = math.cos(x)
+                s = tau * (math.sin(x) / x if x != 0.0 else 1.0)
+            h = e_ * s
+            a_zz = e_ * (c + z * w * s)
+            a_vv = e_ * (c - z * w * s)
+            a_vz = -w2 * h
+            x = w * tau
+            if tau == 0.0:
+                d = 0.0
+                e_r = 0.0
+            elif x < _SERIES_LIMIT:
+                d = t2[_SERIES_TERMS - 1]
+                e_r = t3[_SERIES_TERMS - 1]
+                for j in range(_SERIES_TERMS - 2, -1, -1):
+                    d = d * x + t2[j]
+                    e_r = e_r * x + t3[j]
+                d *= tau * tau
+                e_r *= tau * tau * tau
+            else:
+                d = (1.0 - a_zz) / w2
+                e_r = (tau - h - 2.0 * z * w * d) / w2
+            y = a_zz * eta0[i] + h * etadot0[i] + d * p[i]
+            yd = a_vz * eta0[i] + a_vv * etadot0[i] + h * p[i]
+            load = p[i]
+            if ramp:
+                y += e_r * r[i]
+                yd += d * r[i]
+                load += r[i] * tau
+            eta[k, i] = y
+            etadot[k, i] = yd
+            etaddot[k, i] = load - 2.0 * z * w * yd - w2 * y
+
+
+def modal_samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatArray, etadot0: FloatArray,
+                  p: FloatArray, r: FloatArray | None) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(eta, eta', eta'')`` at the offsets ``taus`` (s, >= 0) into a segment, each
+    (len(taus), n_modes), of ``eta'' + 2 zeta omega eta' + omega^2 eta = p + r tau`` from
+    ``(eta0, etadot0)`` (``r`` None: a constant modal load ``p``)."""
+    shape = (len(taus), len(omega))
+    eta, etadot, etaddot = np.empty(shape), np.empty(shape), np.empty(shape)
+    ramp = r is not None
+    f64 = np.float64
+    _samples(np.ascontiguousarray(omega, dtype=f64), np.ascontiguousarray(zeta, dtype=f64),
+             np.ascontiguousarray(taus, dtype=f64), np.ascontiguousarray(eta0, dtype=f64),
+             np.ascontiguousarray(etadot0, dtype=f64), np.ascontiguousarray(p, dtype=f64),
+             np.ascontiguousarray(r if ramp else p, dtype=f64), ramp, eta, etadot, etaddot)
+    return eta, etadot, etaddot
