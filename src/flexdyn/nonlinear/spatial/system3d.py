@@ -31,9 +31,9 @@ from flexdyn.fem.frame3d import local_axes
 from flexdyn.model.flexible import (
     Anchor, AppliedTorque, CompliantCylinder, DistanceConstraint, FlexibleSystem, PrescribedAngle,
 )
-from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d
+from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d, kernels3d, sliders3d
 from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
-from flexdyn.nonlinear.spatial.rotations import cross_rows, exp_so3, hat, right_jacobian
+from flexdyn.nonlinear.spatial.rotations import cross_rows, hat, right_jacobian
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -212,11 +212,17 @@ class System3D:
         self.n_joint_rows = self.n_con
         self.n_con += len(self.distances)
         self.distance_rows = {line[0].name: self.n_joint_rows + i for i, line in enumerate(self.distances)}
+        # sliders: rows after the distances (`flexdyn.nonlinear.spatial.sliders3d`)
+        self.sliders: list[sliders3d.Slider3D] = []
+        for sc in model.sliders:
+            slider = sliders3d.make_slider(sc, self._anchor, self.x0, self.R0, self.length_scale, pc)
+            if slider is not None:
+                slider.row, self.n_con = self.n_con, self.n_con + slider.n_rows
+                self.sliders.append(slider)
         pc.raise_if_any()
         self._edofs_flat = self.edofs.ravel()
         rot = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3, 6)[None, :]
         self._rot_block_index = (rot[:, :, None] * self.n_tan + rot[:, None, :]).ravel()
-        self._flat_k = (self.edofs[:, :, None] * self.n_tan + self.edofs[:, None, :]).ravel()
 
     # ---- description helpers ------------------------------------------------------------
     def _anchor(self, a: Anchor, pc: ProblemCollector, owner: str) -> tuple[int | None, FloatArray]:
@@ -272,8 +278,11 @@ class System3D:
         for jc in self.joints:
             if jc.row <= k < jc.row + jc.n_rows:
                 return f"joint '{jc.name}' ({jc.row_names()[k - jc.row]})"
-        if self.n_joint_rows <= k < self.n_con:
+        if self.n_joint_rows <= k < self.n_joint_rows + len(self.distances):
             return f"distance constraint '{self.distances[k - self.n_joint_rows][0].name}'"
+        for sl in self.sliders:
+            if sl.row <= k < sl.row + sl.n_rows:
+                return f"slider '{sl.name}' ({sl.row_names()[k - sl.row]})"
         return f"constraint row {k}"
 
     # ---- configuration ------------------------------------------------------------------
@@ -282,8 +291,9 @@ class System3D:
 
     def integrate(self, q: Configuration, dq: FloatArray) -> Configuration:
         """``q o exp(dq)``: positions add, rotations compose ``R exp(dtheta)``."""
-        d = dq.reshape(-1, 6)
-        return Configuration(q.x + d[:, :3], q.R @ exp_so3(d[:, 3:]))
+        x, R = np.empty_like(q.x), np.empty_like(q.R)
+        kernels3d.compose(q.x, q.R, np.ascontiguousarray(dq, dtype=float), x, R)
+        return Configuration(x, R)
 
     def times_tangent_operator(self, A: FloatArray, dq: FloatArray) -> FloatArray:
         """``A @ T(dq)``: the columns of ``A`` (..., n_tan) mapped through the tangent operator of
@@ -349,21 +359,22 @@ class System3D:
         return np.concatenate((n, m), axis=1)
 
     def internal_force(self, q: Configuration, v: FloatArray | None) -> FloatArray:
-        """Elastic and damping nodal forces of the beams, (n_tan,)."""
+        """Elastic and damping nodal forces of the beams, (n_tan,) (compiled kernel without damping)."""
         if len(self.L0) == 0:
             return np.zeros(self.n_tan)
+        if self.model.rayleigh_beta <= 0 or v is None:
+            return kernels3d.beam_forces(q.x, q.R, self.conn, self.L0, self.CG, self.CK, self.n_tan)
         kin = beam3d.element_kinematics(*self._element_states(q), self.L0)
         n, m = self._resultants(kin, q, v)
         fe = beam3d.forces_from_resultants(kin, n, m)
         return np.asarray(np.bincount(self._edofs_flat, weights=fe.ravel(), minlength=self.n_tan), dtype=float)
 
     def stiffness(self, q: Configuration) -> FloatArray:
-        """Elastic tangent stiffness (n_tan, n_tan), Lie-group right trivialisation."""
-        K = np.zeros(self.n_tan * self.n_tan)
-        if len(self.L0):
-            ke = beam3d.element_tangent(*self._element_states(q), self.L0, self.CG, self.CK, self.length_scale)
-            K += np.bincount(self._flat_k, weights=ke.ravel(), minlength=self.n_tan * self.n_tan)
-        return K.reshape(self.n_tan, self.n_tan)
+        """Elastic tangent stiffness (n_tan, n_tan), Lie-group right trivialisation (analytic,
+        `flexdyn.nonlinear.spatial.kernels3d`)."""
+        if len(self.L0) == 0:
+            return np.zeros((self.n_tan, self.n_tan))
+        return kernels3d.beam_tangent(q.x, q.R, self.conn, self.L0, self.CG, self.CK, self.n_tan)
 
     def external_force(self, q: Configuration, t: float) -> FloatArray:
         """Gravity, point loads and applied joint torques, (n_tan,)."""
@@ -398,19 +409,23 @@ class System3D:
     def constraints(self, q: Configuration, t: float) -> tuple[FloatArray, FloatArray]:
         """Values ``g`` (n_con,) and Jacobian ``G`` (n_con, n_tan): the joints, then the distances."""
         g, G = self.joint_set.evaluate(q.x, q.R, t)
-        if not self.distances:
-            return g, G
-        gd, Gd = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
-        return np.concatenate((g, gd)), np.vstack((G, Gd))
+        if self.distances:
+            gd, Gd = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
+            g, G = np.concatenate((g, gd)), np.vstack((G, Gd))
+        if self.sliders:
+            gs, Gs = sliders3d.slider_rows(self.sliders, q.x, q.R, t, self.n_tan)
+            g, G = np.concatenate((g, gs)), np.vstack((G, Gs))
+        return g, G
 
     def constraints_by_joint(self, q: Configuration, t: float) -> tuple[FloatArray, FloatArray]:
         """Same as `constraints`, one joint at a time (a cross-check of the vectorised path)."""
         g = np.zeros(self.n_con)
         G = np.zeros((self.n_con, self.n_tan))
         if self.distances:
-            g[self.n_joint_rows:], G[self.n_joint_rows:] = cylinders3d.distance_rows(
-                self.distances, q.x, q.R, t, self.n_tan)
-        for jc in self.joints:
+            dist = slice(self.n_joint_rows, self.n_joint_rows + len(self.distances))
+            g[dist], G[dist] = cylinders3d.distance_rows(self.distances, q.x, q.R, t, self.n_tan)
+        rows: list[JointConstraint | sliders3d.Slider3D] = [*self.joints, *self.sliders]
+        for jc in rows:
             vals, Ja, Jb = jc.evaluate(q.x, q.R, t)
             r = slice(jc.row, jc.row + jc.n_rows)
             g[r] = vals
