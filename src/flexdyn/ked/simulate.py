@@ -327,7 +327,8 @@ def run_ked(
     if (case_obj.name, flex_key) not in structures:
         structures[(case_obj.name, flex_key)] = build_structure(mechanism, case_obj, flexible)
     structure = structures[(case_obj.name, flex_key)]
-    if cache.get("rigid") is not rigid:
+    cached_motion: RigidMotion | None = cache.get("rigid")
+    if cached_motion is not rigid:
         cache["rigid"], cache["instants"] = rigid, {}
     grid = rigid.time
     n_t = len(grid)
@@ -422,7 +423,7 @@ def run_ked(
     else:
         z_now, v_now = np.zeros(n), np.zeros(n)
     opts = dict(solver_options)
-    if choose_modes:
+    if choose_modes and mode_cutoff is not None:
         # modes far above the motion's rate answer it quasi-statically (through z_s)
         opts["n_modes"] = modes_below_cutoff(np.array([m[0] for m in modes_all]), mode_cutoff * fastest_rate(rigid))
         if split != "quasi-static":
