@@ -154,3 +154,22 @@ def test_constraint_jacobian_and_hessian_match_finite_differences() -> None:
     n = np.array([-0.1, 1.0]) / math.hypot(1.0, 0.1)
     assert abs(g[row_s2] - float(n @ (pos("block", (-0.02, 0.03)) - [0.0, 0.43]))) <= 1e-15
     assert abs(g[row_s2 + 1] - (q[3 * s.body_node["block"] + 2] + 0.2)) <= 1e-15
+
+
+def test_compiled_beam_damping_matches_the_numpy_element() -> None:
+    from flexdyn.nonlinear import beam2d, kernels2d
+
+    s = System2D(_slider_crank())
+    rng = np.random.default_rng(11)
+    q = s.initial_state()[0] + 0.05 * rng.normal(size=s.n_tan)
+    v = rng.normal(size=s.n_tan)
+    beta = 3e-3
+    F = np.zeros(s.n_tan)
+    kernels2d.beam_forces(q, s.conn, s.L0, s.EA, s.GA, s.EI, F, v, beta)
+    n_el = len(s.L0)
+    K, C = np.zeros((n_el, 6, 6)), np.zeros((n_el, 6, 6))
+    kernels2d.beam_tangent(q, s.conn, s.L0, s.EA, s.GA, s.EI, s.free_map, np.zeros((1, 1)), K, False, C, beta)
+    fe, Ke, Ce = beam2d.internal_forces(q[s.edofs], s.L0, s.EA, s.GA, s.EI, tangent=True, rate=v[s.edofs], beta=beta)
+    F_ref = np.bincount(s.edofs.ravel(), weights=fe.ravel(), minlength=s.n_tan)
+    for got, ref in ((F, F_ref), (K, Ke), (C, Ce)):
+        assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from flexdyn.model.flexible import (
-    AppliedTorque, Anchor, Beam, BeamProperties, DistanceConstraint, FlexibleSystem, Joint, PointLoad, RigidBody,
-    SliderConstraint,
+    AppliedTorque, Anchor, Beam, BeamProperties, CompliantCylinder, DistanceConstraint, FlexibleSystem, Joint,
+    PointLoad, RigidBody, SliderConstraint,
 )
 from flexdyn.model.signals import SineRampSignal, SineSignal
 from flexdyn.nonlinear import banded
@@ -78,6 +78,35 @@ def _every_feature() -> FlexibleSystem:
     )
 
 
+def _oil_law(length: float | np.ndarray) -> float | np.ndarray:
+    """A position-dependent oil-column stiffness (N/m) that takes floats and arrays."""
+    return 2e6 * (1.0 + 0.5 * np.asarray(length))
+
+
+def _hydraulic() -> FlexibleSystem:
+    """A beam boom on a ground pin, lifted by a compliant cylinder whose stiffness follows the
+    piston length (a sine-ramp stroke) with viscous damping, a locked constant-stiffness
+    cylinder holding a rigid bucket at its tip, and stiffness-proportional damping of beams and
+    oil columns under gravity: the compiled cylinders and beam damping."""
+    th = math.atan2(0.2, 1.0)  # the boom's angle: the cylinder's eye in the reference pose
+    eye = np.array([1.0, 0.2]) + np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]]) @ [-0.4, -0.05]
+    stroke0 = float(np.linalg.norm(eye - [0.2, -0.4]))
+    return FlexibleSystem(
+        name="hydraulic", dim=2, gravity=(0.0, -9.81), rayleigh_beta=2e-4,
+        beams=(Beam(name="boom", start=(0.0, 0.0), end=(1.0, 0.2), n_elements=5, properties=PROPS),),
+        bodies=(RigidBody(name="bucket", mass=5.0, inertia=0.05, position=(1.1, 0.2)),),
+        joints=(Joint(name="O", kind="revolute", b=Anchor(body="boom", end="start")),
+                Joint(name="T", kind="revolute", a=Anchor(body="boom", end="end"), b=Anchor(body="bucket", offset=(-0.1, 0.0)))),
+        cylinders=(
+            CompliantCylinder(name="lift", b=Anchor(body="boom", end="end", offset=(-0.4, -0.05)), ground_point=(0.2, -0.4),
+                              stiffness=_oil_law, damping=50.0,
+                              length=SineRampSignal(start=stroke0, delta=0.05, duration=0.02)),
+            CompliantCylinder(name="tilt", b=Anchor(body="bucket", offset=(0.05, -0.1)),
+                              a=Anchor(body="boom", end="end", offset=(-0.2, -0.05)), stiffness=3e5),
+        ),
+    )
+
+
 def _both_paths(model: FlexibleSystem, t_end: float, dt: float, **kw: float) -> tuple:
     out = []
     for compiled in (True, False):
@@ -98,7 +127,8 @@ def _both_paths(model: FlexibleSystem, t_end: float, dt: float, **kw: float) -> 
 
 @pytest.mark.parametrize("model, t_end, dt", [(_slider_crank(6), 0.03, 1e-4),
                                               (_slider_crank(80), 2e-3, 2e-5),  # 249 unknowns: the wide models
-                                              (_every_feature(), 0.03, 1e-4)])
+                                              (_every_feature(), 0.03, 1e-4),
+                                              (_hydraulic(), 0.03, 1e-4)])
 def test_compiled_steps_follow_the_python_steps(model: FlexibleSystem, t_end: float, dt: float) -> None:
     (tc, calls_c), (tp, calls_p) = _both_paths(model, t_end, dt)
     assert calls_c == 1 < calls_p  # compiled: Python evaluated only the consistent start

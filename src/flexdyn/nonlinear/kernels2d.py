@@ -26,8 +26,10 @@ _jit = numba.njit(cache=True, nogil=True)
 
 @_jit
 def beam_forces(q: FloatArray, nodes: IntArray, L0: FloatArray, EA: FloatArray, GA: FloatArray, EI: FloatArray,
-                F: FloatArray) -> None:  # pragma: no cover - compiled
-    """Add the elastic forces of every element to ``F`` (n_tan,)."""
+                F: FloatArray, v: FloatArray, beta: float) -> None:  # pragma: no cover - compiled
+    """Add the elastic forces of every element to ``F`` (n_tan,); with ``beta > 0`` also the
+    stiffness-proportional damping forces of the strain rates (velocities ``v``), as
+    `beam2d.internal_forces` with ``rate`` and ``beta``."""
     for e in range(nodes.shape[0]):
         ia = 3 * nodes[e, 0]
         ib = 3 * nodes[e, 1]
@@ -42,6 +44,13 @@ def beam_forces(q: FloatArray, nodes: IntArray, L0: FloatArray, EA: FloatArray, 
         sN = EA[e] * L0[e] * eps
         sV = GA[e] * L0[e] * gam
         sM = EI[e] * (q[ib + 2] - q[ia + 2])
+        if beta > 0.0:  # strain rates B v
+            dvx = v[ib] - v[ia]
+            dvy = v[ib + 1] - v[ia + 1]
+            om = v[ia + 2] + v[ib + 2]
+            sN += beta * EA[e] * L0[e] * (cL * dvx + sL * dvy + 0.5 * gam * om)
+            sV += beta * GA[e] * L0[e] * (cL * dvy - sL * dvx - 0.5 * (1.0 + eps) * om)
+            sM += beta * EI[e] * (v[ib + 2] - v[ia + 2])
         f0 = sV * sL - sN * cL
         f1 = -sN * sL - sV * cL
         mid = 0.5 * (gam * sN - (1.0 + eps) * sV)
@@ -55,10 +64,12 @@ def beam_forces(q: FloatArray, nodes: IntArray, L0: FloatArray, EA: FloatArray, 
 
 @_jit
 def beam_tangent(q: FloatArray, nodes: IntArray, L0: FloatArray, EA: FloatArray, GA: FloatArray, EI: FloatArray,
-                 fmap: IntArray, K: FloatArray, values: FloatArray, dense: bool) -> None:  # pragma: no cover - compiled
+                 fmap: IntArray, K: FloatArray, values: FloatArray, dense: bool, damping: FloatArray,
+                 beta: float) -> None:  # pragma: no cover - compiled
     """Every element's tangent stiffness: with ``dense``, added to ``K`` ((n_free + 1)^2, the last
     row and column collect the eliminated DOFs; ``fmap`` maps a DOF to its free index, n_free if
-    eliminated); else written to ``values`` (n_el, 6, 6) for a sparse assembly."""
+    eliminated); else written to ``values`` (n_el, 6, 6) for a sparse assembly, and with
+    ``beta > 0`` the damping tangent ``beta K_material`` to ``damping`` (n_el, 6, 6)."""
     B = np.zeros((3, 6))
     Ke = np.zeros((6, 6))
     idx = np.zeros(6, dtype=np.int64)
@@ -105,6 +116,10 @@ def beam_tangent(q: FloatArray, nodes: IntArray, L0: FloatArray, EA: FloatArray,
         for i in range(6):
             for j in range(6):
                 Ke[i, j] = D0 * B[0, i] * B[0, j] + D1 * B[1, i] * B[1, j] + D2 * B[2, i] * B[2, j]
+        if beta > 0.0 and not dense:
+            for i in range(6):
+                for j in range(6):
+                    damping[e, i, j] = beta * Ke[i, j]
         # geometric part: w m^T + m w^T - geo m m^T with m = [0, 0, 1/2, 0, 0, 1/2], w = [-u, 0, u, 0]
         for i, wi in ((0, -ux), (1, -uy), (3, ux), (4, uy)):
             Ke[i, 2] += 0.5 * wi

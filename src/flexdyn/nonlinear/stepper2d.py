@@ -12,8 +12,9 @@ in Python beforehand; they depend on time only.
 
 `integrator.integrate` calls `CompiledSteps2D.run` for batches of steps; a step the compiled
 loop cannot finish (Newton fails, a singular matrix) is handed back and taken by the Python step
-with its halvings. Models with features the loop does not have (material damping, compliant
-cylinders) are not given to it (`System2D.batch_stepper` returns ``None``). The tests check that
+with its halvings. Every planar feature is compiled: beams with stiffness-proportional damping,
+rigid bodies, point masses, every constraint, torques, loads, mass-proportional damping and the
+compliant cylinders (their k(l_p), l_p and damping per step evaluated with the signals). The tests check that
 both paths give the same trajectories to round-off (docs/decisions.md, "compiled planar steps").
 """
 
@@ -47,18 +48,43 @@ def _band_add(AB: FloatArray, perm: IntArray, kv: int, bw: int, i: int, j: int, 
 
 
 @_jit
-def _evaluate(q: FloatArray, v: FloatArray, vdot: FloatArray, lam: FloatArray, j: int, model: Any, r: FloatArray,
-              g: FloatArray, G: FloatArray, Kvals: FloatArray, tangent: bool) -> int:  # pragma: no cover - compiled
+def _evaluate(q: FloatArray, v: FloatArray, vdot: FloatArray, lam: FloatArray, j: int, model: Any, springs: Any,
+              r: FloatArray, g: FloatArray, G: FloatArray, Kvals: FloatArray, Cvals: FloatArray, gs: FloatArray,
+              Gs: FloatArray, Ns: FloatArray, work_g: FloatArray, work_G: FloatArray, tangent: bool
+              ) -> tuple[int, int]:  # pragma: no cover - compiled
     """Residual on the free DOFs into ``r``, constraints into ``g``/``G``; with ``tangent`` the
-    element tangents into ``Kvals``; returns the number of Hessian triplets (in model's buffers)."""
+    element stiffness and damping tangents into ``Kvals``/``Cvals``. The compliant cylinders
+    (`System2D.spring_forces`): lengths ``gs``, their gradients ``Gs`` and forces ``Ns``.
+    Returns the numbers of Hessian triplets of the constraints and of the cylinders (in the
+    buffers of ``model`` and ``springs``)."""
     (free, fmap, conn, L0, EA, GA, EI, m_ptr, m_idx, m_val, alpha, f_grav, tq_b, tq_a, tq_vals, ld_node, ld_off,
      ld_force, ld_mom, ld_scale, ckind, cnodes, coffs, cvecs, crefs, crows, ctarget, hr, hc, hv) = model
+    (beta, skind, snodes, soffs, svecs, srefs, srows, szero, sk, slp, slpd, sc, shr, shc, shv) = springs
     n = q.shape[0]
     F = np.zeros(n)
     if conn.shape[0]:
-        kernels2d.beam_forces(q, conn, L0, EA, GA, EI, F)
+        kernels2d.beam_forces(q, conn, L0, EA, GA, EI, F, v, beta)
         if tangent:
-            kernels2d.beam_tangent(q, conn, L0, EA, GA, EI, fmap, np.zeros((1, 1)), Kvals, False)
+            kernels2d.beam_tangent(q, conn, L0, EA, GA, EI, fmap, np.zeros((1, 1)), Kvals, False, Cvals, beta)
+    nsh = 0
+    if skind.shape[0]:
+        # N = k(l_p) (l - l_p) + c (l' - l_p') along the gradient of the length l
+        Gs[:, :] = 0.0
+        kernels2d.constraints(q, Ns, skind, snodes, soffs, svecs, srefs, srows, szero, gs, Gs, shr, shc, shv, False)
+        for i in range(skind.shape[0]):
+            N = sk[j, i] * (gs[i] - slp[j, i])
+            if sc[j, i] > 0.0:
+                rate = 0.0
+                for d in range(n):
+                    rate += Gs[i, d] * v[d]
+                N += sc[j, i] * (rate - slpd[j, i])
+            Ns[i] = N
+            for d in range(n):
+                F[d] += N * Gs[i, d]
+        if tangent:  # N d2l/dq2: the distance constraint's Hessian with the forces as multipliers
+            work_G[:, :] = 0.0
+            nsh = kernels2d.constraints(q, Ns, skind, snodes, soffs, svecs, srefs, srows, szero, work_g, work_G, shr,
+                                        shc, shv, True)
     for i in range(n):  # + M vdot (+ alpha M v) - gravity
         s = 0.0
         for p in range(m_ptr[i], m_ptr[i + 1]):
@@ -89,15 +115,17 @@ def _evaluate(q: FloatArray, v: FloatArray, vdot: FloatArray, lam: FloatArray, j
                     F[i] += G[k, i] * lk
     for i in range(free.shape[0]):
         r[i] = F[free[i]]
-    return nh
+    return nh, nsh
 
 
 @_jit
-def _assemble(AB: FloatArray, perm: IntArray, bw: int, model: Any, Kvals: FloatArray, G: FloatArray, nh: int,
-              bp: float, gp: float, nu: int) -> bool:  # pragma: no cover - compiled
-    """[[M (1 + gp alpha) + bp (K + H), G^T], [G, 0]] on the unknowns into band storage."""
+def _assemble(AB: FloatArray, perm: IntArray, bw: int, model: Any, springs: Any, Kvals: FloatArray, Cvals: FloatArray,
+              G: FloatArray, Gs: FloatArray, j: int, nh: int, nsh: int, bp: float, gp: float, nu: int
+              ) -> bool:  # pragma: no cover - compiled
+    """[[M (1 + gp alpha) + bp (K + H) + gp C, G^T], [G, 0]] on the unknowns into band storage."""
     (free, fmap, conn, L0, EA, GA, EI, m_ptr, m_idx, m_val, alpha, f_grav, tq_b, tq_a, tq_vals, ld_node, ld_off,
      ld_force, ld_mom, ld_scale, ckind, cnodes, coffs, cvecs, crefs, crows, ctarget, hr, hc, hv) = model
+    (beta, skind, snodes, soffs, svecs, srefs, srows, szero, sk, slp, slpd, sc, shr, shc, shv) = springs
     AB[:, :] = 0.0
     kv = 2 * bw
     ok = True
@@ -116,12 +144,28 @@ def _assemble(AB: FloatArray, perm: IntArray, bw: int, model: Any, Kvals: FloatA
             for b in range(6):
                 fb = fmap[3 * conn[e, b // 3] + b % 3]
                 if fb < nu:
-                    ok &= _band_add(AB, perm, kv, bw, fa, fb, bp * Kvals[e, a, b])
+                    ok &= _band_add(AB, perm, kv, bw, fa, fb, bp * Kvals[e, a, b] + gp * Cvals[e, a, b])
     for k in range(nh):
         fa = fmap[hr[k]]
         fb = fmap[hc[k]]
         if fa < nu and fb < nu:
             ok &= _band_add(AB, perm, kv, bw, fa, fb, bp * hv[k])
+    dofs = np.empty(6, dtype=np.int64)
+    for i in range(skind.shape[0]):  # (bp k + gp c) grad grad^T of each cylinder
+        nd = 0
+        for d in range(Gs.shape[1]):
+            if Gs[i, d] != 0.0 and fmap[d] < nu and nd < 6:
+                dofs[nd] = d
+                nd += 1
+        w = bp * sk[j, i] + gp * sc[j, i]
+        for a in range(nd):
+            for b in range(nd):
+                ok &= _band_add(AB, perm, kv, bw, fmap[dofs[a]], fmap[dofs[b]], w * Gs[i, dofs[a]] * Gs[i, dofs[b]])
+    for k in range(nsh):
+        fa = fmap[shr[k]]
+        fb = fmap[shc[k]]
+        if fa < nu and fb < nu:
+            ok &= _band_add(AB, perm, kv, bw, fa, fb, bp * shv[k])
     for k in range(G.shape[0]):
         for d in range(G.shape[1]):
             val = G[k, d]
@@ -156,7 +200,7 @@ def _configure(q: FloatArray, a_base: FloatArray, dq_base: FloatArray, v_base: F
 def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: FloatArray, q: FloatArray, v: FloatArray,
               vdot: FloatArray, a: FloatArray, lam: FloatArray, vdot_prev: FloatArray, lam_prev: FloatArray,
               AB: FloatArray, ipiv: IntArray, perm: IntArray, scale_u: FloatArray, fixed: IntArray, q_fixed: FloatArray,
-              pres: IntArray, pres_vals: FloatArray, model: Any, rec: IntArray, Q: FloatArray, V: FloatArray,
+              pres: IntArray, pres_vals: FloatArray, model: Any, springs: Any, rec: IntArray, Q: FloatArray, V: FloatArray,
               VD: FloatArray, LAM: FloatArray, counters: IntArray) -> int:  # pragma: no cover - compiled
     """Take the steps to ``times`` (s) from the state (``state`` = [t, h_prev, have_prev,
     have_lu, lu_h, lu_age]; q, v, vdot, a, lam, vdot_prev, lam_prev updated in place);
@@ -176,6 +220,13 @@ def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: Floa
     g = np.zeros(m)
     G = np.zeros((m, n))
     Kvals = np.zeros((max(model[2].shape[0], 1), 6, 6))
+    Cvals = np.zeros_like(Kvals)
+    ns = springs[1].shape[0]
+    gs = np.zeros(ns)
+    Gs = np.zeros((ns, n))
+    Ns = np.zeros(ns)
+    work_g = np.zeros(ns)
+    work_G = np.zeros((ns, n))
     rhs = np.zeros(N)
     b = np.zeros(N)
     vdot1 = np.zeros(n)
@@ -216,7 +267,8 @@ def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: Floa
         for it in range(max_it):
             _configure(q, a_base, dq_base, v_base, vdot1, c, hhb, hg, fixed, q_fixed, pres, pres_vals[j], a1, q1, v1)
             need_tangent = not have_lu
-            nh = _evaluate(q1, v1, vdot1, lam1, j, model, r, g, G, Kvals, need_tangent)
+            nh, nsh = _evaluate(q1, v1, vdot1, lam1, j, model, springs, r, g, G, Kvals, Cvals, gs, Gs, Ns, work_g,
+                                work_G, need_tangent)
             counters[0] += 1
             res = 0.0
             for i in range(nu):
@@ -229,7 +281,7 @@ def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: Floa
             if not math.isfinite(res + gg):
                 return j
             if need_tangent:
-                if not _assemble(AB, perm, bw, model, Kvals, G, nh, bp, gp, nu):
+                if not _assemble(AB, perm, bw, model, springs, Kvals, Cvals, G, Gs, j, nh, nsh, bp, gp, nu):
                     raise RuntimeError("stepper2d: an iteration-matrix entry lies outside the band")
                 if banded.band_factor(AB, N, bw, bw, ipiv) != 0:
                     state[3] = 0.0
@@ -294,8 +346,7 @@ def run_steps(times: FloatArray, scheme: FloatArray, ints: IntArray, state: Floa
 
 
 class CompiledSteps2D:
-    """Batches of compiled planar steps for `integrator.integrate` (a `System2D` without
-    material damping or compliant cylinders)."""
+    """Batches of compiled planar steps for `integrator.integrate` (a `System2D`)."""
 
     def __init__(self, system: Any) -> None:
         s = system
@@ -319,6 +370,18 @@ class CompiledSteps2D:
             np.asarray([ld[3] for ld in loads], dtype=float),
         )
         self.con_model = (s.con_kind, s.con_nodes, s.con_offs, s.con_vecs, s.con_refs, s.con_rows)
+        # the compliant cylinders as a table of distances (their lengths, gradients, Hessians)
+        sp_ = s.springs
+        ns = len(sp_)
+        self.spring_table = (
+            np.full(ns, kernels2d.DISTANCE, dtype=np.int64),
+            np.asarray([(x[1], x[3]) for x in sp_], dtype=np.int64).reshape(-1, 2),
+            np.asarray([(*x[2], *x[4]) for x in sp_], dtype=float).reshape(-1, 4),
+            np.asarray([x[5] for x in sp_], dtype=float).reshape(-1, 2),
+            np.zeros(ns), np.arange(ns, dtype=np.int64), np.zeros(ns),
+        )
+        cap = max(38 * ns, 1)
+        self.spring_buffers = (np.zeros(cap, dtype=np.int64), np.zeros(cap, dtype=np.int64), np.zeros(cap))
         self.perm, self.bw = self._ordering()
         N = nf + self.m
         self.AB = np.zeros((3 * self.bw + 1, N))
@@ -346,6 +409,11 @@ class CompiledSteps2D:
             cols.append(np.tile(fe, (1, 6)).ravel())
         con_r: list[IntArray] = []
         con_c: list[IntArray] = []
+        for nb_, na_ in self.spring_table[1]:  # a cylinder couples the DOFs of its two nodes
+            dofs = np.concatenate([fmap[3 * nd + np.arange(3)] for nd in (nb_, na_) if nd >= 0])
+            dofs = dofs[dofs < nu]
+            rows.append(np.repeat(dofs, len(dofs)))
+            cols.append(np.tile(dofs, len(dofs)))
         for k in range(len(s.con_kind)):
             dofs = np.concatenate([fmap[3 * nd + np.arange(3)] for nd in s.con_nodes[k] if nd >= 0])
             dofs = dofs[dofs < nu]
@@ -363,6 +431,39 @@ class CompiledSteps2D:
             r, c = np.concatenate((r, cr, cc)), np.concatenate((c, cc, cr))
         N = nu + self.m
         return banded.band_ordering(r, c, N)
+
+    def _spring_laws(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Per step and cylinder: stiffness k(l_p), l_p, l_p' and damping coefficient, as
+        `System2D.spring_forces` takes them (they depend on time only)."""
+        s = self.system
+        shape = (len(times), len(s.springs))
+        k, lp, lpd, c = (np.zeros(shape) for _ in range(4))
+        beta = s.model.rayleigh_beta
+        for i, (cy, *_, L0) in enumerate(s.springs):
+            if cy.length is not None:
+                jet = cy.length.evaluate(times)
+                lp[:, i], lpd[:, i] = jet[0], jet[1]
+            else:
+                lp[:, i] = L0
+            k[:, i] = self._stiffness(cy, lp[:, i])
+            c[:, i] = cy.damping + beta * k[:, i]
+        return k, lp, lpd, c
+
+    @staticmethod
+    def _stiffness(cy: Any, lengths: FloatArray) -> FloatArray:
+        """k at every length: one vectorised call when the stiffness law takes arrays (the oil
+        column's does), else one call per length."""
+        if not callable(cy.stiffness):
+            return np.full(len(lengths), float(cy.stiffness))
+        if np.all(lengths == lengths[0]):
+            return np.full(len(lengths), cy.stiffness_at(float(lengths[0])))
+        try:
+            k = np.asarray(cy.stiffness(lengths), dtype=float)
+            if k.shape == lengths.shape:
+                return k
+        except (TypeError, ValueError):
+            pass
+        return np.array([cy.stiffness_at(float(x)) for x in lengths])
 
     def run(self, ga: GeneralizedAlpha, st: _State, times: FloatArray, record: NDArray[np.bool_],
             newton: NewtonSettings, stats: SolverStats) -> tuple[int, _State, list[tuple[float, Any, FloatArray, FloatArray, FloatArray]]]:
@@ -387,6 +488,7 @@ class CompiledSteps2D:
         for k, sig in s.con_signals:
             ctarget[:, k] = sig.evaluate(times)[0]
         model = (*self.static_model, tq_vals, *self.load_model, ld_scale, *self.con_model, ctarget, *self.hbuf)
+        springs = (float(s.model.rayleigh_beta), *self.spring_table, *self._spring_laws(times), *self.spring_buffers)
         rec = np.full(nb, -1, dtype=np.int64)
         rec[record] = np.arange(int(np.count_nonzero(record)))
         n_rec = int(np.count_nonzero(record))
@@ -402,7 +504,7 @@ class CompiledSteps2D:
         counters = np.zeros(3, dtype=np.int64)
         done = int(run_steps(np.asarray(times, dtype=float), scheme, ints, state, q, v, vdot, a, lam, vdot_prev, lam_prev,
                              self.AB, self.ipiv, self.perm, self.scale_u, self.fixed, self.q_fixed, self.pres, pres_vals,
-                             model, rec, Q, V, VD, LAM, counters))
+                             model, springs, rec, Q, V, VD, LAM, counters))
         stats.newton_iterations += int(counters[0])
         stats.factorizations += int(counters[1])
         stats.steps += int(counters[2])

@@ -331,9 +331,9 @@ class System2D:
         return g, G, int(nh)
 
     def batch_stepper(self) -> Any:
-        """Compiled batches of time steps (`flexdyn.nonlinear.stepper2d`), or ``None`` for a
-        model with material damping or compliant cylinders (the Python step takes those)."""
-        if self.model.rayleigh_beta > 0 or self.springs or not self.use_compiled_steps:
+        """Compiled batches of time steps (`flexdyn.nonlinear.stepper2d`), or ``None`` when
+        ``use_compiled_steps`` is off (every step in Python)."""
+        if not self.use_compiled_steps:
             return None
         from flexdyn.nonlinear.stepper2d import CompiledSteps2D  # its module imports the integrator
 
@@ -619,11 +619,12 @@ class System2D:
         else:
             F = np.zeros(n)
             if len(self.conn):
-                kernels2d.beam_forces(q, self.conn, self.L0, self.EA, self.GA, self.EI, F)
+                kernels2d.beam_forces(q, self.conn, self.L0, self.EA, self.GA, self.EI, F, v, 0.0)
                 if tangent:
                     vals = np.empty((len(self.L0), 6, 6)) if sparse else self._no_values
                     kernels2d.beam_tangent(q, self.conn, self.L0, self.EA, self.GA, self.EI, self.free_map,
-                                           Kb if Kb is not None else self._no_matrix, vals, not sparse)
+                                           Kb if Kb is not None else self._no_matrix, vals, not sparse, self._no_values,
+                                           0.0)
                     if sparse:
                         keep = self._sparse_keep
                         Ksp = sp.csr_matrix((vals.ravel()[keep], (self._sparse_rows, self._sparse_cols)), shape=(nf, nf))
