@@ -46,7 +46,8 @@ def main() -> None:
     args = parser.parse_args()
     sys.path.insert(0, str(ROOT / "src"))
     from flexdyn.ked.fields import ked_fields
-    from flexdyn.ked.simulate import element_section_forces, point_displacements, run_ked, to_result
+    from flexdyn.ked.section_forces import element_section_forces
+    from flexdyn.ked.simulate import point_displacements, run_ked, to_result
     from flexdyn.model.mechanism_loader import load_mechanism
     from flexdyn.post.animate import animate
     from flexdyn.post.vtk import write_vtk_series

@@ -13,6 +13,7 @@ import dataclasses
 
 import numpy as np
 
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.rigid.dense_output import resample_motion
 from flexdyn.rigid.simulate import solve_rigid_motion
@@ -28,7 +29,7 @@ def main() -> None:
     t0 = time.perf_counter()
     # KED as the study runs it: the rigid motion's dense output sampled 60 times a second
     motion = resample_motion(solve_rigid_motion(mech, case.name), np.linspace(0.0, 20.0, 1201))
-    ked = deviation_metrics(simulate_ked(mech, case.name, flexible="all", rigid=motion))
+    ked = deviation_metrics(simulate_ked(mech, case.name, KedOptions(flexible="all"), rigid=motion))
     print(f"KED all: static sag {ked['static_sag_mm']:.4f} mm, max dynamic {ked['max_dynamic_dev_mm']:.4f} mm "
           f"({time.perf_counter() - t0:.2f} s)")
     rows = []

@@ -106,6 +106,7 @@ def _forging_cases() -> tuple[Any, list[str]]:
 
 
 def forging(repeats: int) -> None:
+    from flexdyn.ked.options import KedOptions
     from flexdyn.ked.simulate import simulate_ked
     from flexdyn.rigid import solve_rigid_motion
 
@@ -120,7 +121,7 @@ def forging(repeats: int) -> None:
             tr += time.perf_counter() - start
             for flexible in ("all", "cylinders", "links"):
                 start = time.perf_counter()
-                simulate_ked(mech, name, flexible=flexible, rigid=rigid)
+                simulate_ked(mech, name, KedOptions(flexible=flexible), rigid=rigid)
                 tk += time.perf_counter() - start
         t_rigid.append(tr)
         t_ked.append(tk)
@@ -131,17 +132,17 @@ def forging(repeats: int) -> None:
     rigid = solve_rigid_motion(mech, name)
     tr = time.perf_counter() - start
     start = time.perf_counter()
-    res = simulate_ked(mech, name, flexible="all", rigid=rigid)
+    res = simulate_ked(mech, name, KedOptions(flexible="all"), rigid=rigid)
     print(f"  20 s lift, all flexible: rigid {tr:.3f} s + KED {time.perf_counter() - start:.3f} s ({res.stats.message})")
     print("  max dynamic tong deviation (mm) vs segments, all flexible, tau = 20 s:")
     print(f"  {'segments':>8} {'split':>9} {'plain':>9}")
     for n_seg in (10, 20, 40, 100, 200):
         row = []
         for split in ("quasi-static", "none"):
-            r = simulate_ked(mech, name, flexible="all", rigid=rigid, n_segments=n_seg, split=split)
+            r = simulate_ked(mech, name, KedOptions(flexible="all", n_segments=n_seg, split=split), rigid=rigid)
             row.append(1e3 * float(np.max(np.linalg.norm(r["dynamic_deviation:A"], axis=1))))
         print(f"  {n_seg:>8} {row[0]:>9.4f} {row[1]:>9.4f}")
-    full = simulate_ked(mech, name, flexible="all", rigid=rigid)
+    full = simulate_ked(mech, name, KedOptions(flexible="all"), rigid=rigid)
     ref = full["deviation:A"]
     scale = float(np.max(np.linalg.norm(full["dynamic_deviation:A"], axis=1)))
     print("  modes kept (all flexible, tau = 20 s): max |tong deviation - all modes| / max dynamic deviation")
@@ -149,7 +150,7 @@ def forging(repeats: int) -> None:
     for m in (1, 2, 3, 5, 10):
         row = []
         for corr in (False, True):
-            r = simulate_ked(mech, name, flexible="all", rigid=rigid, n_modes=m, static_correction=corr)
+            r = simulate_ked(mech, name, KedOptions(flexible="all", n_modes=m, static_correction=corr), rigid=rigid)
             row.append(float(np.max(np.linalg.norm(r["deviation:A"] - ref, axis=1))) / scale)
         print(f"  {m:>6} {row[0]:>9.3g} {row[1]:>12.3g}")
 

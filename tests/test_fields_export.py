@@ -18,6 +18,7 @@ import pytest
 from PIL import Image
 
 from flexdyn.cli.main import main
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.model.drawing import body_edges
 from flexdyn.model.mechanism import BeamMember
@@ -55,7 +56,7 @@ def _expected_counts(mech, flexible_members):
 ])
 def test_vtu_read_back_matches_model_and_result(tmp_path: Path, model: str, case: str | None, flexible: str) -> None:
     mech = load_mechanism(EXAMPLES / model)
-    result = simulate_ked(mech, case, flexible=flexible)
+    result = simulate_ked(mech, case, KedOptions(flexible=flexible))
     fields = result.fields
     assert fields is not None
     members = set(result.meta["flexible_members"])

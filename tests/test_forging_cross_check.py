@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.rigid.dense_output import resample_motion
 from flexdyn.rigid.simulate import solve_rigid_motion
@@ -26,7 +27,7 @@ def test_cross_check_reports_both_methods_and_agrees_on_the_sag() -> None:
     case = forging.lifting_case(mech, 20.0, 50)
     mech = dataclasses.replace(mech, cases={**mech.cases, case.name: case})
     motion = resample_motion(solve_rigid_motion(mech, case.name), np.linspace(0.0, 20.0, 301))
-    ked = simulate_ked(mech, case.name, flexible="all", rigid=motion)
+    ked = simulate_ked(mech, case.name, KedOptions(flexible="all"), rigid=motion)
     cc = cross_check(mech, case, ked, quick=True)
     assert cc["tau_s"] == 20
     for method in ("ked", "nonlinear"):

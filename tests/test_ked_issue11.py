@@ -15,6 +15,7 @@ from flexdyn.errors import SolverError
 from flexdyn.ked.corotation import rotate_states
 from flexdyn.ked.geometric import element_axial_forces, quasi_static
 from flexdyn.ked.reactions import constraint_forces, split_reactions
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import static_responses_and_modes, simulate_ked
 from flexdyn.ked.structure import build_structure
 from flexdyn.rigid.simulate import solve_rigid_motion
@@ -42,9 +43,9 @@ def test_unresolved_run_is_flagged_not_reported_as_success(slider_crank) -> None
     mech, case, rigid = slider_crank
     # 10 segments over 0.1 s: the crank turns by ~1.2 rad per segment (the default allows 0.1)
     with pytest.raises(SolverError, match=r"not resolved.*'M' on 'rod'.*t = .*Remedy: more segments"):
-        simulate_ked(mech, case, rigid=rigid, n_segments=10, check="error")
+        simulate_ked(mech, case, KedOptions(n_segments=10, check="error"), rigid=rigid)
     with pytest.warns(RuntimeWarning, match="not resolved"):
-        warned = simulate_ked(mech, case, rigid=rigid, n_segments=10)  # check="auto": given segments warn
+        warned = simulate_ked(mech, case, KedOptions(n_segments=10), rigid=rigid)  # check="auto": given segments warn
     assert warned.stats.success is False
     assert warned.meta["error_estimate"] > warned.meta["error_estimate_tolerance"]
     fine = simulate_ked(mech, case, rigid=rigid)
@@ -67,9 +68,9 @@ def test_seed_recursion_in_global_axes_is_stopped_as_divergent() -> None:
     # the whole case (0.15 s): the energy of the seed's recursion reaches 751x what the loads gave
     mech, case = load_example("simeon_slider_crank")
     with pytest.raises(SolverError, match=r"diverges.*Remedy"):
-        simulate_ked(mech, case, frame="global", geometric=False, mode_cutoff=None, n_segments=40, check="off")
+        simulate_ked(mech, case, KedOptions(frame="global", geometric=False, mode_cutoff=None, n_segments=40, check="off"))
     # and the same recursion in co-rotated frames is not
-    assert simulate_ked(mech, case, geometric=False, mode_cutoff=None, n_segments=40, check="off").stats.success
+    assert simulate_ked(mech, case, KedOptions(geometric=False, mode_cutoff=None, n_segments=40, check="off")).stats.success
 
 
 def test_corotated_structure_has_the_same_spectrum_and_constant_member_blocks(slider_crank) -> None:  # type: ignore[no-untyped-def]

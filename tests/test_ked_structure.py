@@ -16,6 +16,7 @@ import scipy.linalg as sla
 from flexdyn.errors import ModelError
 from flexdyn.ked import SegmentMatrices, integrate
 from flexdyn.ked.attachments import axial_rows
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import acceleration_jumps, run_ked, simulate_ked
 from flexdyn.ked.structure import build_structure, resolve_flexible
 from flexdyn.model.mechanism_loader import load_mechanism
@@ -112,7 +113,7 @@ def test_boom_stress_and_cylinder_force_at_rest_by_hand() -> None:
     component along the arm."""
     mech = load_mechanism(EXAMPLES / "hydraulic_boom.toml")
     # the seed's structure: the hand statics has no P-delta of the geometric stiffness
-    r = simulate_ked(mech, "holding", flexible="all", geometric=False)
+    r = simulate_ked(mech, "holding", KedOptions(flexible="all", geometric=False))
     rigid = solve_rigid_motion(mech, "holding")
     F = r["cylinder_force:lift"]
     assert np.allclose(F, rigid.cylinder_force("lift"), rtol=1e-9)
@@ -134,7 +135,7 @@ def test_undeformed_start_rings_about_the_static_sag() -> None:
     """Released undeformed at rest, the held boom (one flexible DOF when only the cylinder is
     flexible) swings between 0 and twice its static sag: dynamic amplification 2."""
     mech = load_mechanism(EXAMPLES / "hydraulic_boom.toml")
-    r = simulate_ked(mech, "holding", flexible="cylinders", initial_state="undeformed")
+    r = simulate_ked(mech, "holding", KedOptions(flexible="cylinders", initial_state="undeformed"))
     sag = r["static_deviation:T"][:, 1]
     dev = r["deviation:T"][:, 1]
     assert dev[0] == pytest.approx(0.0, abs=1e-15)
@@ -152,10 +153,10 @@ def test_split_and_plain_recursions_converge_to_one_solution(boom) -> None:
     mech, rigid = boom
     point = rigid.case.end_effector
     fine = solve_rigid_motion(mech, "lifting", times=np.linspace(0.0, 4.0, 1601))
-    ref = simulate_ked(mech, "lifting", flexible="all", rigid=fine, n_segments=800)[f"dynamic_deviation:{point}"][::4]
+    ref = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=800), rigid=fine)[f"dynamic_deviation:{point}"][::4]
 
     def err(**kw):
-        d = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, **kw)[f"dynamic_deviation:{point}"]
+        d = simulate_ked(mech, "lifting", KedOptions(flexible="all", **kw), rigid=rigid)[f"dynamic_deviation:{point}"]
         return float(np.max(np.abs(d - ref)) / np.max(np.abs(ref)))
 
     split40, plain40, plain400 = err(n_segments=40), err(n_segments=40, split="none"), err(n_segments=400, split="none")
@@ -168,7 +169,7 @@ def test_acceleration_jumps_are_found_and_cut(boom) -> None:
     jumps = acceleration_jumps(rigid.qdd)
     # the sine ramp stops at t = 3 s: one jump, between 3.00 and 3.01 s
     assert len(jumps) == 1 and rigid.time[jumps[0]] == pytest.approx(3.0, abs=0.011)
-    run = run_ked(mech, "lifting", flexible="cylinders", rigid=rigid)
+    run = run_ked(mech, "lifting", KedOptions(flexible="cylinders"), rigid=rigid)
     # located on the drive signal inside the grid interval: the ramp ends at 3 s
     assert run.options["acceleration_jumps_s"] == [pytest.approx(3.0, abs=0.01 / 256)]
 
@@ -193,7 +194,7 @@ def test_by_member_effects_and_natural_frequencies(forging) -> None:
     oil columns are ~10x softer than the linkage, FORGING.md), and they give the larger share of
     the tong's deviation."""
     mech, rigid = forging
-    res = {f: simulate_ked(mech, "lifting", flexible=f, rigid=rigid, n_segments=20) for f in ("all", "cylinders", "links")}
+    res = {f: simulate_ked(mech, "lifting", KedOptions(flexible=f, n_segments=20), rigid=rigid) for f in ("all", "cylinders", "links")}
     f1 = {k: float(np.min(v["frequency:1"])) for k, v in res.items()}
     assert f1["all"] < f1["cylinders"] < f1["links"]
     dev = {k: float(np.max(np.linalg.norm(v["deviation:A"], axis=1))) for k, v in res.items()}
@@ -204,7 +205,7 @@ def test_by_member_effects_and_natural_frequencies(forging) -> None:
 
 def test_driven_pin_holds_the_crank() -> None:
     mech = load_mechanism(EXAMPLES / "fourbar.toml")
-    r = simulate_ked(mech, None, flexible="all", n_segments=20)
+    r = simulate_ked(mech, None, KedOptions(flexible="all", n_segments=20))
     assert np.all(r["frequency:1"] > 50.0)  # no mechanism mode: the motor holds the crank
     assert np.all(np.isfinite(r["deviation:P"]))
 
@@ -247,7 +248,7 @@ def test_frequencies_along_motion_match_the_run(boom) -> None:
     mech, rigid = boom
     n_t = len(rigid.time)  # 401: 200 segments of two intervals hold their matrices at the odd samples
     times, lengths, freqs = frequencies_along_motion(mech, "lifting", flexible="all", n_samples=n_t, n_modes=3, rigid=rigid)
-    r = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=(n_t - 1) // 2)
+    r = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=(n_t - 1) // 2), rigid=rigid)
     # not at the ramp's stop (3 s): the run's one-interval jump segment holds the structure after
     # the acceleration step, whose geometric stiffness (of the inertial loads) differs
     mids = np.arange(1, n_t - 1, 2)
@@ -262,9 +263,9 @@ def test_damped_split_agrees_with_damped_plain_recursion(boom) -> None:
     plain recursions still converge to one solution, and the ringing after the stop decays."""
     mech, rigid = boom
     point = rigid.case.end_effector
-    kw = dict(flexible="all", rigid=rigid, damping_ratio=0.05)
-    split = simulate_ked(mech, "lifting", n_segments=40, **kw)[f"dynamic_deviation:{point}"]
-    plain = simulate_ked(mech, "lifting", n_segments=400, split="none", **kw)[f"dynamic_deviation:{point}"]
+    kw = dict(flexible="all", damping_ratio=0.05)
+    split = simulate_ked(mech, "lifting", KedOptions(n_segments=40, **kw), rigid=rigid)[f"dynamic_deviation:{point}"]
+    plain = simulate_ked(mech, "lifting", KedOptions(n_segments=400, split="none", **kw), rigid=rigid)[f"dynamic_deviation:{point}"]
     amp = np.max(np.abs(plain))
     assert np.max(np.abs(split - plain)) <= 0.05 * amp
     t = rigid.time
@@ -293,7 +294,7 @@ def test_slider_motor_and_external_force_paths() -> None:
     idx = np.array([0, 60, 125, 200, 250])
     scales = rigid.mass_model.force_scale(rigid.time)[:, idx].T
     _check_batch_against_single_instants(structure, rigid, idx, scales)
-    r = simulate_ked(mech, "spin_up", flexible="all", rigid=rigid)
+    r = simulate_ked(mech, "spin_up", KedOptions(flexible="all"), rigid=rigid)
     assert np.all(r["frequency:1"] > 100.0)
     assert np.all(np.isfinite(r["deviation:P"])) and np.max(np.abs(r["deviation:P"])) > 0
 

@@ -18,6 +18,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.nonlinear import method
 from flexdyn.nonlinear.options import NonlinearOptions
@@ -31,7 +32,7 @@ def test_forging_static_sag_agrees_between_ked_and_nonlinear(flexible: str) -> N
     mech = dataclasses.replace(mech, cases={**mech.cases, "start": case})
     args = NonlinearOptions(substeps=5, rho_inf=None, flexible=flexible)
     nonlinear = method.run(mech, case, args)["deviation:A"][0]
-    ked = simulate_ked(mech, "start", flexible=flexible)["static_deviation:A"][0]
+    ked = simulate_ked(mech, "start", KedOptions(flexible=flexible))["static_deviation:A"][0]
     assert abs(ked[1]) > 1e-3  # millimetres of sag, vertical
     assert np.linalg.norm(nonlinear - ked) == pytest.approx(0.0, abs=0.02 * np.linalg.norm(ked))
 
@@ -50,7 +51,7 @@ def test_hydraulic_boom_lift_agrees_between_ked_and_nonlinear() -> None:
     mech = load_mechanism(Path(__file__).resolve().parents[1] / "examples" / "hydraulic_boom.toml")
     case = mech.case("lifting")
     nl = method.run(mech, case, NonlinearOptions(substeps=10))
-    ked = simulate_ked(mech, "lifting", flexible="all")
+    ked = simulate_ked(mech, "lifting", KedOptions(flexible="all"))
     sag_nl, sag_ked = (np.linalg.norm(r["static_deviation:T"][0]) for r in (nl, ked))
     assert sag_nl == pytest.approx(sag_ked, rel=0.02)
     dyn_nl, dyn_ked = (np.linalg.norm(r["dynamic_deviation:T"], axis=1).max() for r in (nl, ked))

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from flexdyn.errors import ModelError
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.model.fields import load_toml
 from flexdyn.model.mechanism_loader import mechanism_from_dict
@@ -44,7 +45,7 @@ def test_off_axis_cylinder_pin_runs_with_all_three_methods() -> None:
     nonlinear conversion hid that message behind a later one; such points are now anchored."""
     mech = mechanism_from_dict(_off_axis_boom(), source="off-axis boom")
     rigid = simulate_rigid(mech, "lifting")
-    ked = simulate_ked(mech, "lifting", flexible="all")
+    ked = simulate_ked(mech, "lifting", KedOptions(flexible="all"))
     nl = method.run(mech, mech.case("lifting"), NonlinearOptions(substeps=5, rho_inf=None))
     assert np.allclose(nl["rigid_point:T"], rigid["point:T"], atol=1e-9)
     # both start in static equilibrium at rest: the same sag within the 2 % the two beam models

@@ -147,6 +147,7 @@ def test_forging_sweep_reproduces_the_study_and_its_tau_power_law(tmp_path: Path
     ~4e-4 at 50: the inertial load, and the dynamic deviation linear in it, agree to 1e-3.
     The tau^-2 law: the fitted log-log slope within 0.15 of -2 (the study's own test and
     its derivation: the ringing of the two acceleration steps beats differently for each tau)."""
+    from flexdyn.ked.options import KedOptions
     from flexdyn.ked.simulate import simulate_ked
     from flexdyn.rigid.dense_output import resample_motion
     from flexdyn.rigid.simulate import solve_rigid_motion
@@ -167,7 +168,7 @@ def test_forging_sweep_reproduces_the_study_and_its_tau_power_law(tmp_path: Path
         case = forging.lifting_case(mechanism, tau, 50)
         mech = __import__("dataclasses").replace(mechanism, cases={**mechanism.cases, case.name: case})
         motion = resample_motion(solve_rigid_motion(mech, case.name), np.linspace(0.0, tau, int(np.ceil(15 * tau)) + 1))
-        study.append(forging.deviation_metrics(simulate_ked(mech, case.name, flexible="all", rigid=motion))["max_dynamic_dev_mm"])
+        study.append(forging.deviation_metrics(simulate_ked(mech, case.name, KedOptions(flexible="all"), rigid=motion))["max_dynamic_dev_mm"])
     np.testing.assert_allclose(swept, study, rtol=1e-3)
     slope = math.log(swept[-1] / swept[0]) / math.log(taus[-1] / taus[0])
     assert slope == pytest.approx(-2.0, abs=0.15)

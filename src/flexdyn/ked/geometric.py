@@ -37,7 +37,8 @@ from numpy.typing import NDArray
 
 from flexdyn.fem.frame2d import geometric_stiffness, transformation
 from flexdyn.ked.corotation import triple_bodies
-from flexdyn.ked.structure import InstantaneousStructure, StructureState, element_section_forces
+from flexdyn.ked.section_forces import element_section_forces
+from flexdyn.ked.structure import InstantaneousStructure, StructureState
 from flexdyn.rigid.simulate import RigidMotion
 
 FloatArray = NDArray[np.float64]

@@ -15,4 +15,4 @@ def run(mechanism: Mechanism, case: LoadCase, options: KedOptions | None = None,
         ) -> SimulationResult:
     """Run KED on ``case`` of ``mechanism`` with ``options`` (default `KedOptions()`)."""
     opts = options if options is not None else KedOptions()
-    return simulate_ked(mechanism, case, progress=progress, **opts.simulate_arguments())
+    return simulate_ked(mechanism, case, opts, progress=progress)

@@ -1,12 +1,11 @@
-"""Options of the KED method (`flexdyn.simulate(model, method="ked", **options)`); defaults here.
-
-`KedOptions.simulate_arguments` turns them into the keywords of `flexdyn.ked.simulate.simulate_ked`.
-"""
+"""Options of the KED method (`flexdyn.simulate(model, method="ked", **options)`,
+`flexdyn.ked.simulate.simulate_ked(mechanism, case, options)`): the one place of their defaults,
+validated when made."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 from flexdyn.errors import ModelError
 from flexdyn.ked.integrate import SOLVERS
@@ -67,27 +66,35 @@ class KedOptions:
         Self-check (`flexdyn.ked.selfcheck`): estimated error allowed, relative to the peak
         deviation; ``"error"`` fails the run above it, ``"warn"`` marks it unsuccessful, ``"off"``
         skips the check, ``"auto"``: error with the default segments, warn with given ones.
+    reactions
+        Recover the joint forces, drive torques and rigid cylinders' forces (rigid plus elastic
+        inertia, `flexdyn.ked.reactions`).
+    fields
+        Recover the section forces: the ``stress_vm_max`` signals and the mesh fields
+        (``result.fields``, for ``--vtk``/``--animate``).
     """
 
     flexible: str | tuple[str, ...] = "all"
     solver: str = "modal"
-    initial_state: str = "static"
+    initial_state: Literal["static", "undeformed"] = "static"
     n_segments: int | None = None
-    split: str = "quasi-static"
-    load: str = "linear"
-    hold: str = "midpoint"
+    split: Literal["quasi-static", "none"] = "quasi-static"
+    load: Literal["linear", "constant"] = "linear"
+    hold: Literal["midpoint", "start"] = "midpoint"
     n_frequencies: int = 6
     damping_ratio: float = 0.0
     n_modes: int | None = None
     static_correction: bool = False
     substeps: int | None = None
-    frame: str = "co-rotated"
+    frame: Literal["co-rotated", "global"] = "co-rotated"
     geometric: bool = True
     centrifugal: bool = True
     max_rotation: float = MAX_ROTATION
     mode_cutoff: float | None = MODE_CUTOFF
     tolerance: float = DEFAULT_TOLERANCE
-    check: str = "auto"
+    check: Literal["auto", "error", "warn", "off"] = "auto"
+    reactions: bool = True
+    fields: bool = True
 
     def __post_init__(self) -> None:
         check_flexible("ked", self)
@@ -112,7 +119,7 @@ class KedOptions:
 
         check_choice("ked", "frame", self.frame, ("co-rotated", "global"))
         check_choice("ked", "check", self.check, ("auto", "error", "warn", "off"))
-        for flag in ("geometric", "centrifugal"):
+        for flag in ("geometric", "centrifugal", "reactions", "fields"):
             if not isinstance(getattr(self, flag), bool):
                 raise ModelError(f"ked: option {flag} = {getattr(self, flag)!r} must be true or false")
         check_number("ked", "max_rotation", self.max_rotation, "rad", minimum=1e-6)
@@ -131,14 +138,3 @@ class KedOptions:
         if self.static_correction:
             out["static_correction"] = True
         return out
-
-    def simulate_arguments(self) -> dict[str, Any]:
-        """Keywords of `flexdyn.ked.simulate.simulate_ked` for these options."""
-        return {
-            "flexible": self.flexible, "solver": self.solver, "initial_state": self.initial_state,
-            "n_segments": self.n_segments, "split": self.split, "load": self.load, "hold": self.hold,
-            "n_frequencies": self.n_frequencies, "frame": self.frame, "geometric": self.geometric,
-            "centrifugal": self.centrifugal, "max_rotation": self.max_rotation, "mode_cutoff": self.mode_cutoff,
-            "tolerance": self.tolerance, "check": self.check, **self.solver_options(),
-        }
-

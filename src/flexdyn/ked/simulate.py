@@ -63,10 +63,12 @@ from flexdyn.ked.corotation import rotate_states, to_global
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.reactions import constraint_forces, split_reactions
-from flexdyn.ked.selfcheck import DEFAULT_TOLERANCE, estimate_error
-from flexdyn.ked.resolution import MAX_ROTATION, MODE_CUTOFF, broadband_start, fastest_rate, modes_below_cutoff, segments_for_motion
-from flexdyn.ked.structure import InstantaneousStructure, StructureState, build_structure, element_section_forces
+from flexdyn.ked.selfcheck import estimate_error
+from flexdyn.ked.resolution import broadband_start, fastest_rate, modes_below_cutoff, segments_for_motion
+from flexdyn.ked.section_forces import element_section_forces
+from flexdyn.ked.structure import InstantaneousStructure, StructureState, build_structure
 from flexdyn.ked.system import SegmentMatrices, SegmentSequence
 from flexdyn.ked.threads import single_blas_thread
 from flexdyn.model.mechanism import LoadCase, Mechanism
@@ -75,7 +77,6 @@ from flexdyn.rigid.dense_output import resample_motion
 from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion
 
 FloatArray = NDArray[np.float64]
-Split = Literal["quasi-static", "none"]
 Frame = Literal["co-rotated", "global"]
 
 __all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "refined_motion"]
@@ -284,37 +285,43 @@ def with_reactions(run: KedRun) -> KedRun:
 def run_ked(
     mechanism: Mechanism,
     case: str | LoadCase | None = None,
+    options: KedOptions | None = None,
     *,
-    flexible: str | Sequence[str] = "all",
-    solver: str = "modal",
-    initial_state: Literal["static", "undeformed"] = "static",
-    n_segments: int | None = None,
-    split: Split = "quasi-static",
-    load: Literal["constant", "linear"] = "linear",
-    hold: Literal["midpoint", "start"] = "midpoint",
     rigid: RigidMotion | None = None,
-    n_frequencies: int = 6,
-    progress: bool = False,
-    frame: Frame = "co-rotated",
-    geometric: bool = True,
-    centrifugal: bool = True,
-    max_rotation: float = MAX_ROTATION,
-    mode_cutoff: float | None = MODE_CUTOFF,
-    reactions: bool = True,
     cache: dict[str, Any] | None = None,
-    **solver_options: Any,
+    progress: bool = False,
 ) -> KedRun:
-    """Run KED and return the raw `KedRun` (see `simulate_ked` for the parameters)."""
-    start = _time.perf_counter()
+    """One KED run with ``options`` (default `KedOptions()`), without the self-check: the raw
+    `KedRun` (see `simulate_ked`; ``n_segments=None`` takes the segments from the bodies'
+    rotations, at most the rigid grid's intervals)."""
+    o = options if options is not None else KedOptions()
     case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
-    if split not in ("quasi-static", "none"):
-        raise ModelError(f"KED: split = {split!r} must be 'quasi-static' or 'none'")
-    if hold not in ("midpoint", "start"):
-        raise ModelError(f"KED: hold = {hold!r} must be 'midpoint' or 'start'")
-    if initial_state not in ("static", "undeformed"):
-        raise ModelError(f"KED: initial_state = {initial_state!r} must be 'static' or 'undeformed'")
-    if frame not in ("co-rotated", "global"):
-        raise ModelError(f"KED: frame = {frame!r} must be 'co-rotated' or 'global'")
+    return _run(mechanism, case_obj, o, rigid=rigid, n_segments=o.n_segments, n_modes=o.n_modes, reactions=o.reactions,
+                cache=cache, progress=progress)
+
+
+def _run(
+    mechanism: Mechanism,
+    case_obj: LoadCase,
+    o: KedOptions,
+    *,
+    rigid: RigidMotion | None,
+    n_segments: int | None,
+    n_modes: int | None,
+    reactions: bool,
+    cache: dict[str, Any] | None,
+    progress: bool,
+) -> KedRun:
+    """`run_ked` with the segments, the modes kept and the joint forces given apart from the
+    options (the self-check varies them; ``o`` is validated once, when it is made)."""
+    start = _time.perf_counter()
+    flexible, solver, initial_state, split, load, hold = o.flexible, o.solver, o.initial_state, o.split, o.load, o.hold
+    frame, geometric, centrifugal, mode_cutoff = o.frame, o.geometric, o.centrifugal, o.mode_cutoff
+    solver_options = o.solver_options()
+    if n_modes is not None:
+        solver_options["n_modes"] = int(n_modes)
+    else:
+        solver_options.pop("n_modes", None)
     if rigid is None:
         rigid = solve_rigid_motion(mechanism, case_obj.name, progress=progress)
     elif rigid.case.name != case_obj.name or rigid.mechanism is not mechanism:
@@ -336,7 +343,7 @@ def run_ked(
         raise ModelError(f"KED: case '{case_obj.name}' has {n_t} time samples; need at least 2")
     capped = False
     if n_segments is None:  # from the bodies' rotations (flexdyn.ked.resolution), on the grid
-        wanted = segments_for_motion(rigid, max_rotation)
+        wanted = segments_for_motion(rigid, o.max_rotation)
         n_seg = min(wanted, n_t - 1)
         capped = n_seg < wanted
     else:
@@ -433,7 +440,7 @@ def run_ked(
         opts.setdefault("energy_scale", float(max(0.5 * zq @ st.K @ zq for zq, st in zip(z_qs, states))))
     growth = 0.0
     if solver == "newmark":
-        opts.setdefault("n_frequencies", min(n_frequencies, states[0].T.shape[1]))
+        opts.setdefault("n_frequencies", min(o.n_frequencies, states[0].T.shape[1]))
     last_options: dict[str, Any] = {}
     zeta_arr = np.atleast_1d(np.asarray(zeta_opt, dtype=float))
     zeta: FloatArray | None = zeta_arr if np.any(zeta_arr > 0) else None
@@ -566,6 +573,7 @@ def run_ked(
             "centrifugal_softening": bool(centrifugal and geometric and frame == "co-rotated"),
             "segments_capped_by_grid": capped,
             "n_modes_kept": int(omega.shape[1]),
+            "n_frequencies": o.n_frequencies,
             **energy,
             "energy_growth_ratio": growth,
             "energy_switch_ratio": energy["energy_switch_gain_J"] / energy["energy_load_work_J"] if energy["energy_load_work_J"] > 0 else 0.0,
@@ -672,7 +680,7 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
     # frequencies: each output sample takes its segment's structure
     seg_t = run.segment_times
     seg_of = np.clip(np.searchsorted(seg_t, run.time, side="right") - 1, 0, len(seg_t) - 2)
-    n_freq = min(run.omega.shape[1], 6)
+    n_freq = min(run.omega.shape[1], int(run.options.get("n_frequencies", 6)))
     for k in range(n_freq):
         signals[f"frequency:{k + 1}"] = run.omega[seg_of, k] / (2 * np.pi)
         units[f"frequency:{k + 1}"] = "Hz"
@@ -695,9 +703,6 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
 def point_deviations(run: KedRun) -> dict[str, FloatArray]:
     """Elastic deviation (n_t, 2) m of every named point of the mechanism."""
     return {p: point_displacements(run.structure, run.rigid.q, run.z, p) for p in run.structure.mechanism.points}
-
-
-Check = Literal["auto", "error", "warn", "off"]
 
 
 #: the finest rigid grid the self-check may resample to, in samples times DOFs (each of z, z',
@@ -732,15 +737,11 @@ def _subsampled(run: KedRun, rigid: RigidMotion, f: int) -> KedRun:
 def run_ked_checked(
     mechanism: Mechanism,
     case: str | LoadCase | None = None,
+    options: KedOptions | None = None,
     *,
-    n_segments: int | None = None,
-    tolerance: float = DEFAULT_TOLERANCE,
-    check: Check = "auto",
     rigid: RigidMotion | None = None,
-    reactions: bool = True,
-    progress: bool = False,
     cache: dict[str, Any] | None = None,
-    **options: Any,
+    progress: bool = False,
 ) -> KedRun:
     """`run_ked` with its self-check (`flexdyn.ked.selfcheck`): the run is compared with one of
     half the segments (same modes, same rigid motion) and the change of the named points'
@@ -757,20 +758,16 @@ def run_ked_checked(
     for the returned run only. ``cache``: a dict kept by the caller across runs on the same
     rigid motion (structures and prepared instants are shared; several flexibility choices or
     initial states of one case then build each instant once)."""
-    if check not in ("auto", "error", "warn", "off"):
-        raise ModelError(f"KED: check = {check!r} must be 'auto', 'error', 'warn' or 'off'")
+    o = options if options is not None else KedOptions()
+    n_segments, tolerance, check = o.n_segments, o.tolerance, o.check
     check_given = check
     if check == "auto":
         check = "error" if n_segments is None else "warn"
-    if not (isinstance(tolerance, (int, float)) and 0 < tolerance < 1):
-        raise ModelError(f"KED: tolerance = {tolerance!r} must be a number in (0, 1) (relative to the peak deviation)")
     case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
     if rigid is None:
         rigid = solve_rigid_motion(mechanism, case_obj.name, progress=progress)
     if len(rigid.time) < 2:
         raise ModelError(f"KED: case '{case_obj.name}' has {len(rigid.time)} time samples; need at least 2")
-    if n_segments is not None and not (isinstance(n_segments, (int, np.integer)) and n_segments >= 1):
-        raise ModelError(f"KED: n_segments = {n_segments!r} must be a positive integer")
     n_dof_guess = 3 * len(mechanism.bodies)  # a lower bound until the structure is built
     # the runs share the structure and, per grid, the prepared instants (a half-segment run's
     # instants are mostly the full run's boundaries)
@@ -781,23 +778,25 @@ def run_ked_checked(
     def budget() -> int:
         return max(1, MAX_GRID_VALUES // max(n_dof, 1) - 1)
 
+    n_modes = o.n_modes
+
     def run_at(n: int) -> KedRun:
         nonlocal n_dof
         motion, f = refined_motion(rigid, n)
-        out = run_ked(mechanism, case_obj, n_segments=n, rigid=motion, cache=caches.setdefault(f, {"structures": structures}),
-                      reactions=False, progress=progress, **options)
+        out = _run(mechanism, case_obj, o, rigid=motion, n_segments=n, n_modes=n_modes, reactions=False,
+                   cache=caches.setdefault(f, {"structures": structures}), progress=progress)
         n_dof = out.structure.n_dof
         out.options["rigid_grid_refinement"] = f
         return _subsampled(out, rigid, f)
 
-    n_first = n_segments if n_segments is not None else segments_for_motion(rigid, options.get("max_rotation", MAX_ROTATION))
+    n_first = n_segments if n_segments is not None else segments_for_motion(rigid, o.max_rotation)
     run = run_at(min(int(n_first), budget()) if n_segments is None else int(n_first))
     capped = n_segments is None and int(n_first) > budget()
     run.options["segments_capped_by_grid"] = capped
     if check != "off":
-        if run.options["solver"] == "modal" and "n_modes" not in options:
+        if o.solver == "modal" and n_modes is None:
             # the same modes in every run: the change is the segments' alone
-            options["n_modes"] = run.options["n_modes_kept"]
+            n_modes = int(run.options["n_modes_kept"])
         carriers = {p: (c[0] if (c := mechanism.carriers(p)) else "ground") for p in mechanism.points}
         n = int(run.options["n_segments"])
         coarse = run_at(max(1, int(n_first) // 2))
@@ -828,29 +827,17 @@ def run_ked_checked(
             warnings.warn(message, RuntimeWarning, stacklevel=3)
         else:
             run.stats.message = f"{run.stats.message}; estimated error {100 * estimate.value:.2g} % of the peak deviation"
-    return with_reactions(run) if reactions else run
+    return with_reactions(run) if o.reactions else run
 
 
 def simulate_ked(
     mechanism: Mechanism,
     case: str | LoadCase | None = None,
+    options: KedOptions | None = None,
     *,
-    flexible: str | Sequence[str] = "all",
-    solver: str = "modal",
-    initial_state: Literal["static", "undeformed"] = "static",
-    n_segments: int | None = None,
-    split: Split = "quasi-static",
-    load: Literal["constant", "linear"] = "linear",
-    hold: Literal["midpoint", "start"] = "midpoint",
     rigid: RigidMotion | None = None,
-    n_frequencies: int = 6,
+    cache: dict[str, Any] | None = None,
     progress: bool = False,
-    frame: Frame = "co-rotated",
-    geometric: bool = True,
-    tolerance: float = DEFAULT_TOLERANCE,
-    check: Check = "auto",
-    fields: bool = True,
-    **solver_options: Any,
 ) -> SimulationResult:
     """Kineto-elastodynamic (KED) response of a planar mechanism in a load case.
 
@@ -858,51 +845,17 @@ def simulate_ked(
     ----------
     mechanism, case
         The model and the load case (name, object, or ``None`` for the only one).
-    flexible
-        Which parts are flexible: ``"all"`` (beam members and cylinders), ``"cylinders"``,
-        ``"links"`` (beam members), or names of beam members and cylinders. The others are rigid.
-    solver
-        ``"modal"`` (modal superposition, piecewise-exact Duhamel) or ``"newmark"``.
-    initial_state
-        ``"static"``: at rest in static equilibrium under gravity and the external loads at the
-        start (default; the inertial loads of the motion then set in); ``"undeformed"``: no
-        deformation at the start (the load drops onto the springs).
-    n_segments
-        Number of segments with frozen matrices. Default: from the bodies' rotations
-        (`flexdyn.ked.resolution.segments_for_motion`, ``max_rotation`` per segment), doubled
-        until the self-check passes; the boundaries are taken from the rigid grid, so at most
-        half its number of intervals by default.
-    split
-        ``"quasi-static"`` (default) or ``"none"`` (plain recursion on z); see the module notes.
-    load
-        Load rule within a segment: ``"linear"`` (default) or ``"constant"`` (the seed's).
-    hold
-        Where a segment's matrices are frozen: ``"midpoint"`` (default; the rigid grid sample
-        nearest the middle, second order in the segment length) or ``"start"`` (the seed's).
+    options
+        `flexdyn.ked.options.KedOptions` (flexible parts, solver, start, segments, damping,
+        self-check, outputs...; default `KedOptions()`), validated when made.
     rigid
         A precomputed `RigidMotion` of the same mechanism and case (reused across flexibility
         choices); its time grid is the output grid.
-    n_frequencies
-        Natural frequencies reported (``frequency:<k>``, at most 6).
+    cache
+        A dict kept across runs on the same ``rigid`` motion: they share the structures and the
+        prepared instants (`run_ked_checked`).
     progress
         Show a tqdm progress bar.
-    frame
-        ``"co-rotated"`` (default: each body's elastic DOFs in its own frame,
-        `flexdyn.ked.corotation`; stable for any number of modes) or ``"global"`` (the seed's).
-    geometric
-        Geometric stiffness of the rigid kineto-static forces (`flexdyn.ked.geometric`; default
-        on; ``False`` is the seed's structure). ``centrifugal=False`` drops the centrifugal
-        softening that goes with it in the co-rotated frame.
-    tolerance, check
-        Self-check (`run_ked_checked`): the estimated error, relative to the peak deviation,
-        must stay within ``tolerance`` (default 0.01); ``check`` ``"error"`` raises
-        `SolverError` otherwise, ``"warn"`` marks the result unsuccessful, ``"off"`` skips it,
-        ``"auto"`` (default): error with the default segments, warn with given ones.
-    **solver_options
-        ``max_rotation`` (rad per segment, default 0.1), ``mode_cutoff`` (modes kept up to this
-        multiple of the fastest body rate, default 50; ``None`` keeps all), ``centrifugal``;
-        and for the integrator: ``n_modes``, ``damping_ratio``, ``static_correction``,
-        ``substeps``...
 
     Returns
     -------
@@ -910,26 +863,9 @@ def simulate_ked(
         Method ``"ked"``; signals in the module docstring; ``meta["error_estimate"]`` and the
         energy ledger of the divergence watch (`flexdyn.ked.energy`).
     """
-    run = run_ked_checked(
-        mechanism,
-        case,
-        flexible=flexible,
-        solver=solver,
-        initial_state=initial_state,
-        n_segments=n_segments,
-        split=split,
-        load=load,
-        hold=hold,
-        rigid=rigid,
-        n_frequencies=n_frequencies,
-        progress=progress,
-        frame=frame,
-        geometric=geometric,
-        tolerance=tolerance,
-        check=check,
-        **solver_options,
-    )
-    return to_result(run, fields=fields)
+    o = options if options is not None else KedOptions()
+    run = run_ked_checked(mechanism, case, o, rigid=rigid, cache=cache, progress=progress)
+    return to_result(run, fields=o.fields)
 
 
 def frequencies_along_motion(

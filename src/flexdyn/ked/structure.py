@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from flexdyn.fem.frame2d import element_matrices, end_forces_from_stiffness, local_stiffness, shear_parameter
+from flexdyn.fem.frame2d import element_matrices, shear_parameter
 from flexdyn.ked.attachments import Attachments, attachment_geometry, axial_rows, positions_along
 from flexdyn.ked.constraints import block_index, constraint_rows, null_space_bases, scatter_add
 from flexdyn.ked.flexible import FLEXIBLE_CHOICES, resolve_flexible
@@ -63,7 +63,6 @@ __all__ = [
     "InstantaneousStructure",
     "StructureState",
     "build_structure",
-    "element_section_forces",
     "resolve_flexible",
 ]
 
@@ -585,20 +584,3 @@ def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequen
         structure._member_nodes[i] = own_arr
     return structure
 
-
-def element_section_forces(structure: InstantaneousStructure, q: FloatArray, z: FloatArray) -> FloatArray:
-    """Section forces ``[N1 V1 M1 N2 V2 M2]`` of every element, (n_t, n_el, 6), for rigid
-    configurations ``q`` (n_t, 3 n_bodies) and elastic displacements ``z`` (n_t, n_dof)."""
-    s = structure
-    n_t = len(q)
-    n_el = len(s.el_nodes)
-    if n_el == 0:
-        return np.zeros((n_t, 0, 6))
-    xy = s.positions_along(q, s.node_body, s.node_local)  # (n_t, n_nodes, 2)
-    xy1, xy2 = xy[:, s.el_nodes[:, 0]], xy[:, s.el_nodes[:, 1]]
-    u = z[:, s._el_dofs]  # (n_t, n_el, 6)
-    # the members move rigidly, so every element keeps its length: one stiffness for all instants
-    d = xy2 - xy1
-    length = np.linalg.norm(d, axis=2)
-    k_local = local_stiffness(s.el_E, s.el_A, s.el_I, length[0], phi=s.el_phi)
-    return end_forces_from_stiffness(k_local, d[..., 0] / length, d[..., 1] / length, u)

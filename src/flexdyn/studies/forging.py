@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json, atomic_write_text
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.model.mechanism_loader import load_mechanism
@@ -98,8 +99,8 @@ def _ked_variants(mechanism: Mechanism, case: str, motion: RigidMotion, *, undef
     shared: dict[str, Any] = {}
 
     def ked(flexible: str, fields: bool = False, **options: Any) -> SimulationResult:
-        return simulate_ked(mechanism, case, flexible=flexible, rigid=motion, check=SELF_CHECK, cache=shared,
-                            reactions=False, fields=fields, **options)
+        opts = KedOptions(flexible=flexible, check=SELF_CHECK, reactions=False, fields=fields, **options)
+        return simulate_ked(mechanism, case, opts, rigid=motion, cache=shared)
 
     runs = {choice: ked(choice, fields=mesh and choice == "all") for choice in FLEXIBLE_CHOICES}
     # the seed's structure (no geometric stiffness) beside it: what the geometric stiffness changes

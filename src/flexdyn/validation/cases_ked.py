@@ -215,6 +215,7 @@ def modal_vs_newmark() -> list[Check]:
     must quarter the difference."""
     from pathlib import Path
 
+    from flexdyn.ked.options import KedOptions
     from flexdyn.ked.simulate import simulate_ked
     from flexdyn.model.mechanism_loader import load_mechanism
     from flexdyn.rigid import solve_rigid_motion
@@ -224,7 +225,7 @@ def modal_vs_newmark() -> list[Check]:
     rigid = solve_rigid_motion(mech, "lifting")
     point = rigid.case.end_effector
     zeta = 0.02
-    ref = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40, damping_ratio=zeta)
+    ref = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=40, damping_ratio=zeta), rigid=rigid)
     dyn = ref[f"dynamic_deviation:{point}"]
     amplitude = float(np.max(np.abs(dyn)))
     seg_dt = float(rigid.time[-1] - rigid.time[0]) / int(ref.meta["n_segments"])
@@ -232,7 +233,7 @@ def modal_vs_newmark() -> list[Check]:
     T = float(rigid.time[-1] - rigid.time[0])
     errors = []
     for sub in (30, 60):
-        nm = simulate_ked(mech, "lifting", flexible="all", rigid=rigid, n_segments=40, solver="newmark", substeps=sub, damping_ratio=zeta)
+        nm = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=40, solver="newmark", substeps=sub, damping_ratio=zeta), rigid=rigid)
         errors.append(float(np.max(np.abs(nm[f"dynamic_deviation:{point}"] - dyn)) / amplitude))
     h = seg_dt / 60
     bound = w1 * T * (w1 * h) ** 2 / 12

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.ked.resolution import fastest_rate
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.model.mechanism import BeamMember, LoadCase, Mechanism
 from flexdyn.model.mechanism_loader import load_mechanism
@@ -94,7 +95,7 @@ def ked_vs_nonlinear(name: str, t_end: float | None) -> list[Check]:
     d = midspan_deflection(ked, a, m, b)
     peak_ref = float(np.max(np.abs(d_ref)))
     d_at = np.interp(ked.time, t_ref, d_ref)
-    seed = simulate_ked(mech, case_obj, rigid=rigid, geometric=False, frame="global", mode_cutoff=50.0, check="warn")
+    seed = simulate_ked(mech, case_obj, KedOptions(geometric=False, frame="global", mode_cutoff=50.0, check="warn"), rigid=rigid)
     d_seed = midspan_deflection(seed, a, m, b)
     # KED leaves out the Coriolis coupling 2 Omega x z' of the member's frame, relative size
     # 2 Omega / omega_1 against the elastic force: a bound for the time history's difference
@@ -104,7 +105,7 @@ def ked_vs_nonlinear(name: str, t_end: float | None) -> list[Check]:
     # omega_1 T (omega_1 h)^2 / 12 over the run, plus the modes the modal run leaves to z_s,
     # whose dynamic part is below (1 / cutoff)^2 = 4e-4 of the deflection
     substeps = 20
-    nm = simulate_ked(mech, case_obj, rigid=rigid, solver="newmark", substeps=substeps, n_segments=int(ked.meta["n_segments"]), check="off")
+    nm = simulate_ked(mech, case_obj, KedOptions(solver="newmark", substeps=substeps, n_segments=int(ked.meta["n_segments"]), check="off"), rigid=rigid)
     h = (case_obj.t_end - case_obj.t_start) / int(ked.meta["n_segments"]) / substeps
     w1 = first_frequency(ked)
     newmark_bound = w1 * (case_obj.t_end - case_obj.t_start) * (w1 * h) ** 2 / 12 + 4e-4
@@ -152,7 +153,7 @@ def segment_errors(name: str, segments: tuple[int, ...], reference_segments: int
     rigid = solve_rigid_motion(mech, case_obj.name)
 
     def deflection(n: int) -> FloatArray:
-        return midspan_deflection(simulate_ked(mech, case_obj, rigid=rigid, n_segments=n, check="off"), a, m, b)
+        return midspan_deflection(simulate_ked(mech, case_obj, KedOptions(n_segments=n, check="off"), rigid=rigid), a, m, b)
 
     ref = deflection(reference_segments)
     peak = float(np.max(np.abs(ref)))

@@ -51,6 +51,7 @@ def _hand(mech: Any) -> tuple[float, float, float]:
 @case("nonlinear-offset-attachment")
 def offset_attachment() -> list[Check]:
     """Tip deflection and bracket-point displacement of a cantilever loaded at an off-axis point."""
+    from flexdyn.ked.options import KedOptions
     from flexdyn.ked.simulate import simulate_ked
     from flexdyn.model.mechanism_loader import mechanism_from_dict
     from flexdyn.nonlinear import method
@@ -61,7 +62,7 @@ def offset_attachment() -> list[Check]:
 
     nl = method.run(mech, mech.case("held"), NonlinearOptions(substeps=1, rho_inf=0.9, flexible="all", initial_state="static"))
     # without geometric stiffness: the hand formula is first-order (no P-delta of the axial force)
-    ked = simulate_ked(mech, "held", flexible="all", geometric=False)
+    ked = simulate_ked(mech, "held", KedOptions(flexible="all", geometric=False))
     # the nonlinear element is exact for the constant curvature; geometric nonlinearity (the
     # lever h changes by v(a)) is what is left: tolerance 2 |v(a)| / h
     tol = 2 * abs(v_a) / H
