@@ -1,13 +1,14 @@
-"""Forward kinematics and Jacobians of serial chains of revolute joints (standard D-H).
+"""Forward kinematics and Jacobians of serial chains of revolute and prismatic joints (standard D-H).
 
 Every function is vectorised: the joint variables ``q`` may have any leading shape
 ``batch + (n,)`` (for example ``(n_t, n)`` for a time history), and the results carry the same
 leading shape. See `flexdyn.model.serial_arm` for the D-H convention:
 
-    A_i(q_i) = Rz(theta_offset_i + q_i) . Tz(d_i) . Tx(a_i) . Rx(alpha_i),
+    A_i(q_i) = Rz(theta_offset_i + q_i) . Tz(d_i) . Tx(a_i) . Rx(alpha_i)    (revolute)
+    A_i(q_i) = Rz(theta_offset_i) . Tz(d_i + q_i) . Tx(a_i) . Rx(alpha_i)    (prismatic)
     T_0 = I,  T_i = T_{i-1} . A_i   (pose of frame i in the base frame).
 
-Joint ``i`` (1-based) turns about ``z_{i-1}``, the third column of ``T_{i-1}``.
+Joint ``i`` (1-based) turns about, or slides along, ``z_{i-1}``, the third column of ``T_{i-1}``.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ def dh_transforms(dh: DHTable, q: FloatArray) -> FloatArray:
     dh
         D-H table of ``n`` joints.
     q
-        Joint variables, rad, shape ``batch + (n,)``.
+        Joint variables, rad (prismatic: m), shape ``batch + (n,)``.
 
     Returns
     -------
@@ -44,13 +45,14 @@ def dh_transforms(dh: DHTable, q: FloatArray) -> FloatArray:
         Homogeneous transforms, shape ``batch + (n, 4, 4)``.
     """
     q = np.asarray(q, dtype=float)
-    theta = q + dh.theta_offset
+    slide = dh.is_prismatic
+    theta = np.where(slide, 0.0, q) + dh.theta_offset
     ct, st = np.cos(theta), np.sin(theta)
     ca, sa = np.cos(dh.alpha), np.sin(dh.alpha)
     ca = np.broadcast_to(ca, theta.shape)
     sa = np.broadcast_to(sa, theta.shape)
     a = np.broadcast_to(dh.a, theta.shape)
-    d = np.broadcast_to(dh.d, theta.shape)
+    d = np.where(slide, q, 0.0) + dh.d
     out = np.zeros(theta.shape + (4, 4))
     out[..., 0, 0] = ct
     out[..., 0, 1] = -st * ca
@@ -75,7 +77,7 @@ def forward_kinematics(dh: DHTable, q: FloatArray) -> FloatArray:
     dh
         D-H table of ``n`` joints.
     q
-        Joint variables, rad, shape ``batch + (n,)``.
+        Joint variables, rad (prismatic: m), shape ``batch + (n,)``.
 
     Returns
     -------
@@ -123,7 +125,7 @@ def geometric_jacobian(
     dh
         D-H table of ``n`` joints.
     q
-        Joint variables, rad, shape ``batch + (n,)``.
+        Joint variables, rad (prismatic: m), shape ``batch + (n,)``.
     local_point
         The point in frame ``frame_index``, m, shape (3,); default the frame's origin.
     frame_index
@@ -133,12 +135,13 @@ def geometric_jacobian(
     -------
     ndarray
         ``J``, shape ``batch + (6, n)``: rows 0-2 map joint rates to the point's velocity (m/s per
-        rad/s), rows 3-5 to the frame's angular velocity (rad/s per rad/s), both in base axes.
-        Columns of joints beyond ``frame_index`` are zero.
+        rad/s or per m/s), rows 3-5 to the frame's angular velocity (rad/s per rad/s), both in
+        base axes. Columns of joints beyond ``frame_index`` are zero.
 
     Notes
     -----
-    For revolute joint ``j`` (1-based) the columns are ``z_{j-1} x (p - o_{j-1})`` and ``z_{j-1}``.
+    For revolute joint ``j`` (1-based) the columns are ``z_{j-1} x (p - o_{j-1})`` and ``z_{j-1}``;
+    for a prismatic one ``z_{j-1}`` and 0.
     """
     frames = forward_kinematics(dh, q)
     n = dh.n_joints
@@ -146,22 +149,24 @@ def geometric_jacobian(
     if not 0 <= k <= n:
         raise ValueError(f"frame_index = {frame_index} must lie in 0..{n}")
     p = point_positions(frames, k, np.zeros(3) if local_point is None else local_point)
-    return _jacobian_from_frames(frames, p, k)
+    return _jacobian_from_frames(frames, p, k, dh.is_prismatic)
 
 
-def _jacobian_from_frames(frames: FloatArray, p: FloatArray, k: int) -> FloatArray:
+def _jacobian_from_frames(frames: FloatArray, p: FloatArray, k: int, prismatic: NDArray[np.bool_]) -> FloatArray:
     n = frames.shape[-3] - 1
     z = frames[..., :n, :3, 2]  # batch + (n, 3): z_{j-1} for j = 1..n
     o = frames[..., :n, :3, 3]
     jac = np.zeros(frames.shape[:-3] + (6, n))
-    lin = np.cross(z, p[..., None, :] - o)  # batch + (n, 3)
+    slide = prismatic[:, None]
+    lin = np.where(slide, z, np.cross(z, p[..., None, :] - o))  # batch + (n, 3)
     mask = (np.arange(n) < k)[:, None]
     jac[..., :3, :] = np.swapaxes(lin * mask, -1, -2)
-    jac[..., 3:, :] = np.swapaxes(z * mask, -1, -2)
+    jac[..., 3:, :] = np.swapaxes(np.where(slide, 0.0, z) * mask, -1, -2)
     return jac
 
 
-def point_jacobians(frames: FloatArray, local_points: FloatArray) -> tuple[FloatArray, FloatArray]:
+def point_jacobians(frames: FloatArray, local_points: FloatArray, prismatic: NDArray[np.bool_] | None = None
+                    ) -> tuple[FloatArray, FloatArray]:
     """Jacobians of one point per link (e.g. the centres of mass), from precomputed frames.
 
     Parameters
@@ -170,6 +175,8 @@ def point_jacobians(frames: FloatArray, local_points: FloatArray) -> tuple[Float
         Output of `forward_kinematics`, shape ``batch + (n + 1, 4, 4)``.
     local_points
         Point ``i`` in frame ``i`` (1..n), m, shape (n, 3).
+    prismatic
+        Which joints are prismatic, (n,) bool (`DHTable.is_prismatic`); default none.
 
     Returns
     -------
@@ -182,5 +189,6 @@ def point_jacobians(frames: FloatArray, local_points: FloatArray) -> tuple[Float
     local_points = np.asarray(local_points, dtype=float)
     R = frames[..., 1:, :3, :3]
     positions = np.einsum("...ij,...j->...i", R, np.broadcast_to(local_points, R.shape[:-1])) + frames[..., 1:, :3, 3]
-    jacs = np.stack([_jacobian_from_frames(frames, positions[..., i, :], i + 1) for i in range(n)], axis=-3)
+    slide = np.zeros(n, dtype=bool) if prismatic is None else np.asarray(prismatic, dtype=bool)
+    jacs = np.stack([_jacobian_from_frames(frames, positions[..., i, :], i + 1, slide) for i in range(n)], axis=-3)
     return positions, jacs

@@ -8,12 +8,15 @@ the transform from frame ``i-1`` to frame ``i`` is
 
 so ``a_i`` is the distance between ``z_{i-1}`` and ``z_i`` along ``x_i``, ``alpha_i`` the twist
 from ``z_{i-1}`` to ``z_i`` about ``x_i`` and ``d_i`` the offset along ``z_{i-1}``. Frame 0 is
-the base frame (world frame of the arm); every joint is revolute. ``q_i`` is the joint
-variable a joint law prescribes, so ``q = 0`` is the arm's home pose ``theta_i = theta_offset_i``.
+the base frame (world frame of the arm). A joint is revolute (``theta_i = theta_offset_i +
+q_i``, ``q_i`` in rad) or prismatic (``d_i + q_i`` replaces ``d_i``: the joint slides link ``i``
+along ``z_{i-1}``, ``q_i`` in m). ``q_i`` is the joint variable a joint law prescribes, so
+``q = 0`` is the arm's home pose.
 
 Each link is modelled as a straight beam from the origin of frame ``i-1`` to the origin of
 frame ``i`` (in frame ``i`` that segment runs from ``(-a, -d sin(alpha), -d cos(alpha))`` to
-the origin), with a uniform section and material, plus an optional lumped mass (a motor, a
+the origin; for a prismatic joint in the home pose: the link is a rigid body of that shape
+carried by frame ``i``, sliding with it), with a uniform section and material, plus an optional lumped mass (a motor, a
 stick) at a point of that segment. A link is either rigid or flexible; both carry the same
 mass properties, a flexible link additionally deforms in the flexible analyses. A rigid link
 without a section may give its mass properties directly.
@@ -44,6 +47,10 @@ def _finite(value: object) -> bool:
 # ---------------------------------------------------------------------------------------------
 
 
+#: the joint types of a D-H row
+JOINT_TYPES = ("revolute", "prismatic")
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DHParameters:
     """One row of a standard D-H table (see the module docstring).
@@ -58,15 +65,21 @@ class DHParameters:
         Link offset along ``z_{i-1}``, m.
     theta_offset
         Joint angle at ``q_i = 0``, rad.
+    joint
+        ``"revolute"`` (``q_i`` turns about ``z_{i-1}``, rad) or ``"prismatic"`` (``q_i`` adds
+        to ``d``, m: ``d`` is the offset in the home pose).
     """
 
     a: float
     alpha: float
     d: float = 0.0
     theta_offset: float = 0.0
+    joint: str = "revolute"
 
     def __post_init__(self) -> None:
         problems = []
+        if self.joint not in JOINT_TYPES:
+            problems.append(f"D-H row: joint = {self.joint!r} must be one of {', '.join(map(repr, JOINT_TYPES))}")
         for key, unit in (("a", "m"), ("alpha", "rad"), ("d", "m"), ("theta_offset", "rad")):
             value = getattr(self, key)
             if not _finite(value):
@@ -81,19 +94,26 @@ class DHParameters:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DHTable:
-    """The kinematic description of a serial chain of revolute joints, as arrays of shape (n,).
+    """The kinematic description of a serial chain, as arrays of shape (n,).
 
-    ``a`` and ``d`` in m, ``alpha`` and ``theta_offset`` in rad (see the module docstring).
+    ``a`` and ``d`` in m, ``alpha`` and ``theta_offset`` in rad (see the module docstring);
+    ``prismatic`` (bool, default all False) marks the prismatic joints.
     """
 
     a: FloatArray
     alpha: FloatArray
     d: FloatArray
     theta_offset: FloatArray
+    prismatic: NDArray[np.bool_] | None = None
 
     @property
     def n_joints(self) -> int:
         return len(self.a)
+
+    @property
+    def is_prismatic(self) -> NDArray[np.bool_]:
+        """Which joints are prismatic, (n,) bool."""
+        return np.zeros(len(self.a), dtype=bool) if self.prismatic is None else np.asarray(self.prismatic, dtype=bool)
 
     @staticmethod
     def from_rows(rows: tuple[DHParameters, ...] | list[DHParameters]) -> DHTable:
@@ -102,6 +122,7 @@ class DHTable:
             alpha=np.array([r.alpha for r in rows], dtype=float),
             d=np.array([r.d for r in rows], dtype=float),
             theta_offset=np.array([r.theta_offset for r in rows], dtype=float),
+            prismatic=np.array([r.joint == "prismatic" for r in rows], dtype=bool),
         )
 
 
@@ -270,7 +291,7 @@ class SerialLink:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SerialArm:
-    """A serial arm of revolute joints, its joint laws and its run settings.
+    """A serial arm of revolute and prismatic joints, its joint laws and its run settings.
 
     Parameters
     ----------
@@ -279,7 +300,8 @@ class SerialArm:
     links
         Links from the base outwards; link ``i`` is turned by joint ``i``.
     joint_laws
-        One signal per joint giving ``q_i(t)``, rad (any `flexdyn.model.signals.Signal`).
+        One signal per joint giving ``q_i(t)``, rad (revolute) or m (prismatic) (any
+        `flexdyn.model.signals.Signal`).
     tool
         Tool point (the stick's tip) in the last frame, m, shape (3,).
     gravity
@@ -354,7 +376,7 @@ class SerialArm:
         Returns
         -------
         q, qd, qdd
-            Arrays of shape ``t.shape + (n,)`` in rad, rad/s, rad/s^2.
+            Arrays of shape ``t.shape + (n,)`` in rad, rad/s, rad/s^2 (prismatic: m, m/s, m/s^2).
         """
         t = np.asarray(t, dtype=float)
         jets = [law.evaluate(t.ravel()) for law in self.joint_laws]

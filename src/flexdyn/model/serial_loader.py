@@ -35,6 +35,8 @@ Format (every quantity may carry a unit; bare numbers are SI)::
 
     [links.joint]
     name = "shoulder"
+    type = "revolute"                   # or "prismatic": q slides the link along z_{i-1},
+                                        #   d is its home offset, the law is in m
     law = "polynomial"                  # q(t) = sum c_k t^k for 0 <= t <= duration
     coefficients = [0, 0, -34.2, 95.8]  # c_k in (angle_unit)/s^k
     angle_unit = "rad"                  # or "deg" (default "rad")
@@ -64,7 +66,7 @@ from flexdyn.model.fields import TableReader, check_names, describe, load_toml
 from flexdyn.model.library import parse_materials, parse_sections
 from flexdyn.model.material import Material
 from flexdyn.model.sections import Section
-from flexdyn.model.serial_arm import DHParameters, RigidBodyInertia, SerialArm, SerialLink
+from flexdyn.model.serial_arm import JOINT_TYPES, DHParameters, RigidBodyInertia, SerialArm, SerialLink
 from flexdyn.model.limits import MAX_ELEMENTS, check_count, check_memory
 from flexdyn.model.signals import MAX_POLYNOMIAL_DEGREE, PolynomialSignal, Signal, parse_signal
 
@@ -209,14 +211,15 @@ def _parse_link(
             ixx, iyy, izz, ixy, ixz, iyz = inertia6
             inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
             body = RigidBodyInertia(mass=total_mass, center_of_mass=np.asarray(com), inertia=inertia)
-    law = _parse_joint(r, name, c)
+    parsed = _parse_joint(r, name, c)
     r.unknown_keys()
-    if len(c.problems) > before or law is None:
+    if len(c.problems) > before or parsed is None:
         return None
+    law, joint_type = parsed
     try:
         link = SerialLink(
             name=name,
-            dh=DHParameters(a=a, alpha=alpha, d=d, theta_offset=theta_offset),
+            dh=DHParameters(a=a, alpha=alpha, d=d, theta_offset=theta_offset, joint=joint_type),
             flexible=kind == "flexible",
             section=section,
             material=material,
@@ -231,20 +234,29 @@ def _parse_link(
     return link, law
 
 
-def _parse_joint(r: TableReader, link_name: str, c: ProblemCollector) -> Signal | None:
+def _parse_joint(r: TableReader, link_name: str, c: ProblemCollector) -> tuple[Signal, str] | None:
+    """The joint law (rad, or m for ``type = "prismatic"``) and the joint type."""
     j = r.subtable("joint", required=True)
     if j is None:
         return None
     before = len(c.problems)
     name = j.string("name", default=f"joint_{link_name}") or f"joint_{link_name}"
+    joint_type = j.string("type", JOINT_TYPES, default="revolute") or "revolute"
+    prismatic = joint_type == "prismatic"
     if j.has("signal"):  # the one signal syntax of every model kind
-        law = parse_signal(j.raw("signal"), j.field("signal"), "angle", c, name)
+        law = parse_signal(j.raw("signal"), j.field("signal"), "length" if prismatic else "angle", c, name)
         j.unknown_keys()
-        return law if len(c.problems) == before else None
+        return (law, joint_type) if len(c.problems) == before and law is not None else None
     # shorthand kept for the existing files: a polynomial over [0, duration], held after
     j.string("law", ("polynomial",))
-    unit = j.string("angle_unit", tuple(_ANGLE_UNITS), default="rad")
-    scale = _ANGLE_UNITS.get(unit or "rad", 1.0)
+    if prismatic:
+        if j.has("angle_unit"):
+            j.problem("angle_unit", "a prismatic joint's coefficients are lengths: give them in m/s^k (or a signal "
+                                    "with units)")
+        unit, scale = "m", 1.0
+    else:
+        unit = j.string("angle_unit", tuple(_ANGLE_UNITS), default="rad") or "rad"
+        scale = _ANGLE_UNITS.get(unit, 1.0)
     raw = j.raw("coefficients")
     coeffs: list[float] = []
     if raw is None:
@@ -264,7 +276,8 @@ def _parse_joint(r: TableReader, link_name: str, c: ProblemCollector) -> Signal 
     j.unknown_keys()
     if len(c.problems) > before:
         return None
-    return PolynomialSignal(name=name, coefficients=tuple(coeffs), hold_before=0.0, hold_after=duration if hold else None)
+    return PolynomialSignal(name=name, coefficients=tuple(coeffs), hold_before=0.0,
+                            hold_after=duration if hold else None), joint_type
 
 
 #: start states of the flexible analysis (the ``[flexible] start`` of a serial-arm file)

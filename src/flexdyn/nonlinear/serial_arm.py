@@ -2,8 +2,8 @@
 
 `build_flexible_model` turns a `SerialArm` (every link flexible, with a section and a material)
 into a `flexdyn.nonlinear.spatial.chain` model: link i is a geometrically exact beam from the
-origin of D-H frame i-1 to that of frame i in the start pose, joint i turns about z_{i-1} and
-follows its law (held after the move). `flexible_analysis` simulates it; `start_frequencies`
+origin of D-H frame i-1 to that of frame i in the start pose, joint i turns about (prismatic:
+slides along) z_{i-1} and follows its law (held after the move). `flexible_analysis` simulates it; `start_frequencies`
 gives the natural frequencies of the start pose. The ``[flexible]`` table of a serial-arm file
 sets the discretisation (`parse_flexible_settings`).
 """
@@ -36,7 +36,9 @@ def build_flexible_model(arm: SerialArm, settings: FlexibleSettings, *, stiffnes
     Link i is a beam from the origin of D-H frame i-1 to that of frame i in the start pose
     (q = 0), with its section's y axis along the one the rigid model uses; its lumped mass sits
     at the beam end that ``lumped_position`` names (0 or 1). Joint i turns about ``z_{i-1}``
-    and follows its law (held after the move). ``stiffness_scale`` multiplies Young's modulus
+    and follows its law (held after the move); a prismatic joint i is a driven slider along
+    ``z_{i-1}`` on a guide carried by link i-1's end (`SliderConstraint`), the link keeping its
+    home-pose shape. ``stiffness_scale`` multiplies Young's modulus
     (the rigid-limit check); the density is unchanged. ``pose`` (joint angles, rad): build the
     chain in that pose with every joint locked there (the frozen arm of `arm_modes`).
 
@@ -56,6 +58,7 @@ def build_flexible_model(arm: SerialArm, settings: FlexibleSettings, *, stiffnes
     frames = forward_kinematics(arm.dh, np.zeros(arm.n_joints) if pose is None else np.asarray(pose, dtype=float))
     links = []
     joints = []
+    prismatic = arm.dh.is_prismatic
     for i, link in enumerate(arm.links):
         if not link.flexible or link.section is None or link.material is None:
             c.add(f"link '{link.name}': the flexible analysis needs every link flexible with a section and a material")
@@ -65,6 +68,8 @@ def build_flexible_model(arm: SerialArm, settings: FlexibleSettings, *, stiffnes
             continue
         R = frames[i + 1, :3, :3]
         start, end = frames[i, :3, 3], frames[i + 1, :3, 3]
+        if prismatic[i]:  # the link keeps its home-pose shape, carried by frame i as it slides
+            start = R @ link.dh.beam_start() + end
         _, _, axes = beam_frame(link.dh)
         y_axis = R @ axes[:, 1]
         mat = link.material
@@ -78,10 +83,11 @@ def build_flexible_model(arm: SerialArm, settings: FlexibleSettings, *, stiffnes
             start_mass=0.0 if at_end else link.lumped_mass, end_mass=link.lumped_mass if at_end else 0.0,
         ))
         law = arm.joint_laws[i]
-        joints.append(ChainJoint(
-            name=law.name, axis=tuple(frames[i, :3, 2]),
-            angle=law if pose is None else ConstantSignal(name=f"{law.name} locked", value=0.0),
-        ))
+        drive = law if pose is None else ConstantSignal(name=f"{law.name} locked", value=0.0)
+        if prismatic[i]:
+            joints.append(ChainJoint(name=law.name, axis=tuple(frames[i, :3, 2]), kind="prismatic", position=drive))
+        else:
+            joints.append(ChainJoint(name=law.name, axis=tuple(frames[i, :3, 2]), angle=drive))
     c.raise_if_any()
     return build_chain(name=arm.name, links=links, joints=joints, gravity=tuple(arm.gravity))
 
@@ -92,7 +98,8 @@ def flexible_analysis(
 ) -> SimulationResult:
     """Simulate the flexible arm with the nonlinear 3D engine (no damping) to ``t_end`` (default
     ``arm.end_time``). Returns the engine's `SimulationResult` (``point:tip``, ``point:<link>.end``,
-    ``joint_angle:<j>``, ``joint_torque:<j>``, ``stress_vm_max:<link>``, energies). ``start``
+    ``joint_angle:<j>``, ``joint_torque:<j>``, prismatic joints' ``joint_position:<j>`` (m),
+    ``joint_velocity:<j>`` (m/s), ``joint_force:<j>`` (N), ``stress_vm_max:<link>``, energies). ``start``
     overrides ``settings.start``; ``options`` sets the integrator (its ``rho_inf`` and
     ``initial_state`` are those of ``settings``)."""
     from flexdyn.nonlinear.spatial.simulate3d import simulate
@@ -100,8 +107,15 @@ def flexible_analysis(
     model = build_flexible_model(arm, settings, stiffness_scale=stiffness_scale)
     opts = NonlinearOptions.of(options, {"rho_inf": settings.rho_inf,
                                          "initial_state": settings.start if start is None else start})
-    return simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, options=opts,
-                    progress=progress)
+    res = simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, options=opts,
+                   progress=progress)
+    for law, slides in zip(arm.joint_laws, arm.dh.is_prismatic):
+        if slides:  # the names the rigid serial-arm run gives a prismatic joint
+            for engine_key, arm_key in (("slider_position", "joint_position"), ("slider_velocity", "joint_velocity"),
+                                        ("slider_force", "joint_force")):
+                res.signals[f"{arm_key}:{law.name}"] = res.signals[f"{engine_key}:{law.name}"]
+                res.units[f"{arm_key}:{law.name}"] = res.units[f"{engine_key}:{law.name}"]
+    return res
 
 
 def start_frequencies(arm: SerialArm, settings: FlexibleSettings, n_modes: int = 6) -> FloatArray:

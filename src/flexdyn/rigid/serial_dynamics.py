@@ -12,7 +12,8 @@ Two independent routes to the joint torques ``tau`` of the equation of motion
    vector ``g = -sum_i m_i Jv_i^T g_vec`` (the gradient of the potential ``V = -sum m_i g_vec . p_ci``).
 
 Sign conventions: ``tau_i`` is the torque the actuator of joint ``i`` applies to link ``i`` about
-``z_{i-1}`` (positive in the positive joint sense); ``gravity`` is the acceleration vector, e.g.
+``z_{i-1}`` (positive in the positive joint sense; for a prismatic joint the force along
+``z_{i-1}``, N); ``gravity`` is the acceleration vector, e.g.
 ``(0, 0, -9.81)`` m/s^2. Every function is vectorised over leading (time) axes of ``q``.
 """
 
@@ -86,9 +87,12 @@ def inverse_dynamics_rnea(
     All vectors are in base axes. Outward for link i: ``w_i = w_{i-1} + z_{i-1} qd_i``,
     ``dw_i = dw_{i-1} + z_{i-1} qdd_i + w_{i-1} x z_{i-1} qd_i``, origin acceleration
     ``a_i = a_{i-1} + dw_i x r_i + w_i x (w_i x r_i)`` (``r_i = o_i - o_{i-1}``, ``a_0 = -gravity``),
-    centre-of-mass acceleration likewise. Inward: ``f_i = m_i a_ci + f_{i+1}``,
+    centre-of-mass acceleration likewise. A prismatic joint keeps ``w_i = w_{i-1}``,
+    ``dw_i = dw_{i-1}`` and adds the sliding terms ``2 w_i x z_{i-1} qd_i + z_{i-1} qdd_i`` to
+    ``a_i``. Inward: ``f_i = m_i a_ci + f_{i+1}``,
     ``n_i = I_i dw_i + w_i x I_i w_i + (c_i - o_{i-1}) x m_i a_ci + n_{i+1} + r_i x f_{i+1}``
-    (moments about ``o_{i-1}``), ``tau_i = z_{i-1} . n_i``.
+    (moments about ``o_{i-1}``), ``tau_i = z_{i-1} . n_i`` (prismatic: the force
+    ``z_{i-1} . f_i``, N).
     """
     n = arm.n_joints
     q = _as_batch(q, n, "q")
@@ -109,13 +113,18 @@ def inverse_dynamics_rnea(
     forces = []
     moments_c = []  # inertial moment about the centre of mass, base axes
     lever_c = []
+    slide = arm.dh.is_prismatic
     for i in range(n):
         zi = z[..., i, :]
-        w_prev = w
-        w = w_prev + zi * qd[..., i, None]
-        dw = dw + zi * qdd[..., i, None] + _cross(w_prev, zi) * qd[..., i, None]
         r = o[..., i + 1, :] - o[..., i, :]
-        acc = acc + _cross(dw, r) + _cross(w, _cross(w, r))
+        if slide[i]:  # frame i slides along z_{i-1}: r grows at qd_i along it, w is carried over
+            acc = (acc + _cross(dw, r) + _cross(w, _cross(w, r)) + 2.0 * _cross(w, zi) * qd[..., i, None]
+                   + zi * qdd[..., i, None])
+        else:
+            w_prev = w
+            w = w_prev + zi * qd[..., i, None]
+            dw = dw + zi * qdd[..., i, None] + _cross(w_prev, zi) * qd[..., i, None]
+            acc = acc + _cross(dw, r) + _cross(w, _cross(w, r))
         Ri = R[..., i + 1, :, :]
         rc = Ri @ coms[i]  # centre of mass relative to o_i
         a_c = acc + _cross(dw, rc) + _cross(w, _cross(w, rc))
@@ -133,7 +142,7 @@ def inverse_dynamics_rnea(
         r = o[..., i + 1, :] - o[..., i, :]
         f_i = forces[i] + f_next
         n_i = moments_c[i] + _cross(lever_c[i], forces[i]) + n_next + _cross(r, f_next)
-        tau[..., i] = np.sum(z[..., i, :] * n_i, axis=-1)
+        tau[..., i] = np.sum(z[..., i, :] * (f_i if slide[i] else n_i), axis=-1)
         f_next, n_next = f_i, n_i
     return tau
 
@@ -141,7 +150,7 @@ def inverse_dynamics_rnea(
 def _link_jacobians(arm: SerialArm, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     masses, coms, inertias = arm.inertial_arrays()
     frames = forward_kinematics(arm.dh, q)
-    positions, jacs = point_jacobians(frames, coms)
+    positions, jacs = point_jacobians(frames, coms, arm.dh.is_prismatic)
     return frames, positions, jacs
 
 
@@ -250,7 +259,9 @@ def simulate_serial_rigid(arm: SerialArm, *, n_samples: int = 401) -> Simulation
     -------
     SimulationResult
         Method ``"rigid"`` with ``joint_angle:<j>`` (rad), ``joint_velocity:<j>`` (rad/s),
-        ``joint_acceleration:<j>`` (rad/s^2), ``joint_torque:<j>`` (N m, RNEA, gravity included),
+        ``joint_acceleration:<j>`` (rad/s^2), ``joint_torque:<j>`` (N m, RNEA, gravity included)
+        of revolute joints; ``joint_position:<j>`` (m), ``joint_velocity:<j>`` (m/s),
+        ``joint_acceleration:<j>`` (m/s^2), ``joint_force:<j>`` (N) of prismatic ones;
         ``point:<link>.end`` (D-H frame origins, m) and ``point:tip`` (tool point, m).
     """
     import time as _time
@@ -262,9 +273,13 @@ def simulate_serial_rigid(arm: SerialArm, *, n_samples: int = 401) -> Simulation
     frames = forward_kinematics(arm.dh, q)
     signals: dict[str, FloatArray] = {}
     units: dict[str, str] = {}
+    slide = arm.dh.is_prismatic
     for j, law in enumerate(arm.joint_laws):
-        for kind, values, unit in (("joint_angle", q, "rad"), ("joint_velocity", qd, "rad/s"),
-                                   ("joint_acceleration", qdd, "rad/s^2"), ("joint_torque", tau, "N m")):
+        kinds = ((("joint_position", q, "m"), ("joint_velocity", qd, "m/s"), ("joint_acceleration", qdd, "m/s^2"),
+                  ("joint_force", tau, "N")) if slide[j] else
+                 (("joint_angle", q, "rad"), ("joint_velocity", qd, "rad/s"), ("joint_acceleration", qdd, "rad/s^2"),
+                  ("joint_torque", tau, "N m")))
+        for kind, values, unit in kinds:
             signals[f"{kind}:{law.name}"] = values[:, j]
             units[f"{kind}:{law.name}"] = unit
     for i, link in enumerate(arm.links):

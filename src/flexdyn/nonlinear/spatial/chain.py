@@ -1,4 +1,4 @@
-"""Builder for serial chains of flexible links joined by revolute joints (3D).
+"""Builder for serial chains of flexible links joined by revolute or prismatic joints (3D).
 
 A chain is described in its assembly pose: link ``i`` is a straight beam from ``start`` to
 ``end`` (m, global), joint ``i`` sits at link ``i``'s start and connects it to the previous link's
@@ -40,6 +40,7 @@ from flexdyn.model.flexible import (
     PointMass,
     PointOutput,
     PrescribedAngle,
+    SliderConstraint,
     StressProbe,
 )
 from flexdyn.model.signals import Signal
@@ -117,7 +118,11 @@ class ChainJoint:
     torque
         Applied torque (N m) about the axis, a `Signal`; excludes ``angle``.
     kind
-        ``"revolute"`` or ``"clamp"``.
+        ``"revolute"``, ``"clamp"`` or ``"prismatic"`` (the link slides along ``axis`` on a guide
+        carried by the previous link's end, without turning relative to it: a `SliderConstraint`).
+    position
+        A prismatic joint's prescribed displacement along the axis since the assembly pose (m),
+        a `Signal`; ``None`` = a free slider.
     """
 
     name: str
@@ -125,12 +130,17 @@ class ChainJoint:
     angle: Signal | None = None
     torque: Signal | None = None
     kind: str = "revolute"
+    position: Signal | None = None
 
     def __post_init__(self) -> None:
         if self.angle is not None and self.torque is not None:
             raise ModelError(f"chain joint '{self.name}': give a prescribed angle or an applied torque, not both")
-        if self.kind not in ("revolute", "clamp"):
-            raise ModelError(f"chain joint '{self.name}': kind = {self.kind!r} must be 'revolute' or 'clamp'")
+        if self.kind not in ("revolute", "clamp", "prismatic"):
+            raise ModelError(f"chain joint '{self.name}': kind = {self.kind!r} must be 'revolute', 'clamp' or 'prismatic'")
+        turning = self.angle is not None or self.torque is not None
+        if (self.kind == "prismatic" and turning) or (self.kind != "prismatic" and self.position is not None):
+            raise ModelError(f"chain joint '{self.name}': a prismatic joint takes a position signal (m), not an "
+                             "angle or a torque; a revolute or clamp joint takes no position")
 
 
 def link_mass(link: ChainLink) -> float:
@@ -163,7 +173,11 @@ def build_chain(
         pc.add(f"chain '{name}': needs at least one link")
     pc.raise_if_any()
     for i in range(1, len(links)):
-        gap = float(np.linalg.norm(np.subtract(links[i].start, links[i - 1].end)))
+        gap_vector = np.subtract(links[i].start, links[i - 1].end)
+        if joints[i].kind == "prismatic":  # a slider may start displaced along its axis
+            axis = np.asarray(joints[i].axis, dtype=float) / np.linalg.norm(joints[i].axis)
+            gap_vector = gap_vector - (gap_vector @ axis) * axis
+        gap = float(np.linalg.norm(gap_vector))
         if gap > coincidence_tolerance:
             pc.add(f"chain '{name}': link '{links[i].name}' starts at {links[i].start} m but link "
                    f"'{links[i - 1].name}' ends at {links[i - 1].end} m ({gap:.3g} m apart); joint "
@@ -174,6 +188,7 @@ def build_chain(
     probes = []
     outputs = []
     model_joints = []
+    sliders = []
     for i, (lk, jt) in enumerate(zip(links, joints)):
         beams.append(Beam(name=lk.name, start=tuple(map(float, lk.start)), end=tuple(map(float, lk.end)),
                           n_elements=lk.n_elements, section=lk.section, material=lk.material,
@@ -186,6 +201,11 @@ def build_chain(
             probes.append(StressProbe(name=f"{lk.name}@{s:g}", beam=lk.name, s=float(s)))
         outputs.append(PointOutput(name=f"{lk.name}.end", at=Anchor(body=lk.name, end="end")))
         a = None if i == 0 else Anchor(body=links[i - 1].name, end="end")
+        if jt.kind == "prismatic":
+            guide = tuple(map(float, lk.start if i == 0 else links[i - 1].end))
+            sliders.append(SliderConstraint(name=jt.name, b=Anchor(body=lk.name, end="start"), a=a, point=guide,
+                                            direction=tuple(map(float, jt.axis)), position=jt.position))
+            continue
         drive: PrescribedAngle | AppliedTorque | None = None
         if jt.angle is not None:
             drive = PrescribedAngle(signal=jt.angle)
@@ -196,7 +216,7 @@ def build_chain(
                                   axis=tuple(map(float, jt.axis))))  # type: ignore[arg-type]
     outputs.append(PointOutput(name="tip", at=Anchor(body=links[-1].name, end="end")))
     return FlexibleSystem(
-        name=name, dim=3, beams=tuple(beams), point_masses=tuple(masses), joints=tuple(model_joints),
+        name=name, dim=3, beams=tuple(beams), point_masses=tuple(masses), joints=tuple(model_joints), sliders=tuple(sliders),
         outputs=tuple(outputs), probes=tuple(probes), gravity=tuple(map(float, gravity)),
         rayleigh_alpha=rayleigh_alpha, rayleigh_beta=rayleigh_beta,
     )
