@@ -83,17 +83,18 @@ def exudyn_run(elements: tuple[int, ...], dt: float, *, sparse: bool) -> tuple[n
     nodes = [mbs.AddNode(ei.NodeRigidBodyRotVecLG(referenceCoordinates=list(system.x0[k]) + list(log_so3(system.R0[k]))))
              for k in range(system.n_nodes)]
     rho = _section_inertia(system)
+    calls = [0]  # Python calls of the joint-law user functions (Exudyn calls back per evaluation)
     for e, (i, j) in enumerate(system.conn):
         sec = exu.BeamSection()
         sec.stiffnessMatrix = np.diag(np.concatenate((system.CG[e], system.CK[e])))
         sec.massPerLength = float(rho[e, 0])
         sec.inertia = np.diag(rho[e, 1:])
-        mbs.AddObject(ei.ObjectBeamGeometricallyExact(nodeNumbers=[nodes[i], nodes[j]], physicsLength=float(system.L0[e]),
+        mbs.AddObject(ei.ObjectBeamGeometricallyExact(nodeNumbers=[nodes[i], nodes[j]], length=float(system.L0[e]),
                                                       sectionData=sec))
     for pm in system.model.point_masses:  # the lumped motor masses (no rotary inertia in this arm)
         assert pm.inertia == 0.0, pm
         node = int(system.beam_nodes[pm.at.body][0 if pm.at.end == "start" else -1])
-        mbs.AddObject(ei.ObjectMassPoint(nodeNumber=nodes[node], physicsMass=pm.mass))
+        mbs.AddObject(ei.ObjectMassPoint(nodeNumber=nodes[node], mass=pm.mass))
     for k in range(system.n_nodes):  # gravity as flexdyn's nodal forces M g (consistent mass, point masses)
         f = system.f_gravity[6 * k:6 * k + 3]
         if np.any(f != 0.0):
@@ -105,20 +106,21 @@ def exudyn_run(elements: tuple[int, ...], dt: float, *, sparse: bool) -> tuple[n
         n = system.R0[jc.node_b] @ jc.n_b
         u = system.R0[jc.node_b] @ jc.u_b
         A = np.column_stack((u, np.cross(n, u), n))  # joint frame, z along the axis
+        # marker frames = the joint frame, given in each node's (or the ground's) frame
         if jc.node_a is None:
-            m0 = mbs.AddMarker(ei.MarkerBodyRigid(bodyNumber=ground, localPosition=list(p)))
-            rot0 = A
+            m0 = mbs.AddMarker(ei.MarkerBodyRigid(bodyNumber=ground, localHT=exu.HT(rotation=A, translation=p)))
         else:
-            m0 = mbs.AddMarker(ei.MarkerNodeRigid(nodeNumber=nodes[jc.node_a]))
-            rot0 = system.R0[jc.node_a].T @ A
-        m1 = mbs.AddMarker(ei.MarkerNodeRigid(nodeNumber=nodes[jc.node_b]))
+            m0 = mbs.AddMarker(ei.MarkerNodeRigid(nodeNumber=nodes[jc.node_a], localHT=exu.HT(
+                rotation=system.R0[jc.node_a].T @ A, translation=system.R0[jc.node_a].T @ (p - system.x0[jc.node_a]))))
+        m1 = mbs.AddMarker(ei.MarkerNodeRigid(nodeNumber=nodes[jc.node_b], localHT=exu.HT(
+            rotation=system.R0[jc.node_b].T @ A, translation=system.R0[jc.node_b].T @ (p - system.x0[jc.node_b]))))
         law = jc.signal
 
         def offset(mbs_: Any, t: float, item: int, params: Any, law: Any = law) -> list[float]:
+            calls[0] += 1
             return [0.0, 0.0, 0.0, 0.0, 0.0, float(law(t)[0])]
 
-        mbs.AddObject(ei.ObjectJointGeneric(markerNumbers=[m0, m1], constrainedAxes=[1] * 6, rotationMarker0=rot0,
-                                            rotationMarker1=system.R0[jc.node_b].T @ A, offsetUserFunction=offset))
+        mbs.AddObject(ei.ObjectJointGeneric(markerNumbers=[m0, m1], constrainedAxes=[1] * 6, offsetUserFunction=offset))
     tip = int(system.beam_nodes[system.model.beams[-1].name][-1])
     sensor = mbs.AddSensor(ei.SensorNode(nodeNumber=nodes[tip], outputVariableType=exu.OutputVariableType.Position,
                                          storeInternal=True, writeToFile=False))
@@ -130,14 +132,14 @@ def exudyn_run(elements: tuple[int, ...], dt: float, *, sparse: bool) -> tuple[n
     ss.timeIntegration.newton.useModifiedNewton = True
     ss.timeIntegration.newton.absoluteTolerance = EXU_ABS_TOL
     ss.timeIntegration.verboseMode = 0
-    ss.displayComputationTime = False
-    ss.displayStatistics = False
-    ss.solutionSettings.writeSolutionToFile = False
-    ss.solutionSettings.sensorsWritePeriod = dt
-    ss.linearSolverType = exu.LinearSolverType.EigenSparse if sparse else exu.LinearSolverType.EXUdense
+    ss.show.computationTime = False
+    ss.show.statistics = False
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = dt
+    ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse if sparse else exu.LinearSolverType.EXUdense
     exu.SolveDynamic(mbs, ss)
     data = np.asarray(mbs.GetSensorStoredData(sensor))
-    return data[:, 0], data[:, 1:4], {}
+    return data[:, 0], data[:, 1:4], {"user-function calls": float(calls[0])}
 
 
 def _timed(fn: Callable[[], Any]) -> tuple[tuple[float, float], Any]:
@@ -164,6 +166,13 @@ def main() -> None:
     flexdyn_run((1, 1, 1, 1), 4e-3)  # load the compiled kernels (numba cache) outside the timings
     print(f"one-time start-up of the compiled kernels (cached): {time.perf_counter() - t0:.2f} s")
     cases = CASES[:1] if args.quick else CASES
+    # the Python side of one Exudyn joint-law callback (the C++/Python crossing not included)
+    law = System3D(arm_model((1, 1, 1, 1))).joints[0].signal
+    assert law is not None
+    c0 = time.perf_counter()
+    for k in range(20000):
+        [0.0, 0.0, 0.0, 0.0, 0.0, float(law(1e-5 * k)[0])]
+    callback_cost = (time.perf_counter() - c0) / 20000
     fine_el, fine_dt = CASES[-1] if args.quick else (tuple(2 * n for n in CASES[-1][0]), CASES[-1][1] / 2)
     c0 = time.perf_counter()
     ref = flexdyn_run(fine_el, fine_dt)
@@ -173,7 +182,7 @@ def main() -> None:
         c0 = time.perf_counter()
         ref_ex = exudyn_run(fine_el, fine_dt, sparse=True)
         print(f"cross-check: Exudyn, same resolution ({time.perf_counter() - c0:.1f} s); flexdyn vs Exudyn there: "
-              f"{tip_error(ref_ex[0], ref_ex[1], ref[0], ref[1]) * 1e3:.4f} mm")
+              f"{tip_error(ref_ex[0], ref_ex[1], ref[0], ref[1]) * 1e3:.2e} mm")
     deviation = float(np.linalg.norm(ref[1] - ref[1][0], axis=1).max())
     print(f"tip travel (max |tip - tip(0)|): {deviation * 1e3:.1f} mm\n")
     print("| elements | h ms | code | wall s (median) | min / max | CPU s | tip error mm (vs flexdyn ref) | "
@@ -202,9 +211,11 @@ def main() -> None:
             same = tip_error(tt, tip, other[0], other[1]) * 1e3 if other is not None else float("nan")
             notes = ", ".join(f"{k} {v:.2f}" for k, v in info.items())
             if code == "Exudyn":
-                notes = f"modified Newton, {'EigenSparse' if sparse else 'dense'} LU"
+                n_calls = info["user-function calls"]
+                notes = (f"modified Newton, {'EigenSparse' if sparse else 'dense'} LU; {n_calls:.0f} Python calls of the "
+                         f"joint laws, ~{n_calls * callback_cost:.2f} s")
             print(f"| {elements} | {dt * 1e3:g} | {code} | {med[code]:.2f} | {min(wall):.2f} / {max(wall):.2f} | "
-                  f"{statistics.median(cpu):.2f} | {e_ref:.4f} | {e_ex:.4f} | {same:.4f} | {notes} |")
+                  f"{statistics.median(cpu):.2f} | {e_ref:.4f} | {e_ex:.4f} | {same:.1e} | {notes} |")
         if "Exudyn" in med:
             print(f"| {elements} | {dt * 1e3:g} | **ratio flexdyn / Exudyn (wall)** | **{med['flexdyn'] / med['Exudyn']:.2f}** "
                   "| | | | | | |")

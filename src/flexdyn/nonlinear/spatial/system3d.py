@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from flexdyn.errors import ModelError, ProblemCollector
@@ -160,6 +161,7 @@ class System3D:
             bodies3d.add_node_inertia(M, J, node, pm.mass, pm.inertia * np.eye(3))
         self.mass = M
         self.mass_free = M
+        self._mass_csr = sp.csr_matrix(M)
         self.node_inertia = J
         g = np.asarray(model.gravity, dtype=float)
         gvec = np.zeros(self.n_tan)
@@ -451,22 +453,30 @@ class System3D:
         """Residual ``r`` (n_tan,), constraints ``g``, Jacobian ``G``, and with ``tangent`` the
         stiffness ``K = dr/dq`` and damping ``C = dr/dv`` (n_tan, n_tan)."""
         fg, Cg = self.gyroscopic(v, tangent=tangent)
-        r = self.mass @ vdot + fg + self.internal_force(q, v) - self.external_force(q, t)
+        # the sparse mass (a banded block pattern) in products: the dense one costs O(n^2) a call
+        r = self._mass_csr @ vdot + fg + self.internal_force(q, v) - self.external_force(q, t)
         alpha = self.model.rayleigh_alpha
         if alpha > 0:
-            r += alpha * (self.mass @ v)
+            r += alpha * (self._mass_csr @ v)
         g, G = self.constraints(q, t)
         if self.n_con:
             r += G.T @ lam
-        Fs, Ks, Cs, _ = self.spring_forces(q, v, t, tangent=tangent)
-        r += Fs
+        Ks = Cs = None
+        if self.springs:
+            Fs, Ks, Cs, _ = self.spring_forces(q, v, t, tangent=tangent)
+            r += Fs
         if not tangent:
             return r, g, G, None, None
         K = self.stiffness(q)
         assert Cg is not None
-        C = Cg + alpha * self.mass + self.model.rayleigh_beta * K
+        C = Cg  # fresh arrays: updated in place (each dense n^2 operation costs ~0.3 ms at 400 DOFs)
+        if alpha > 0:
+            C += alpha * self.mass
+        if self.model.rayleigh_beta > 0:
+            C += self.model.rayleigh_beta * K
         if Ks is not None and Cs is not None:
-            K, C = K + Ks, C + Cs
+            K += Ks
+            C += Cs
         return r, g, G, K, C
 
     def spring_forces(self, q: Configuration, v: FloatArray | None, t: float, *, tangent: bool = False
