@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json, atomic_write_text
+from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import simulate_ked
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.model.mechanism_loader import load_mechanism
@@ -90,19 +91,24 @@ def leaning_case(mechanism: Mechanism, position: str, n_intervals: int) -> LoadC
 SELF_CHECK: Literal["warn"] = "warn"
 
 
-def _ked_variants(mechanism: Mechanism, case: str, motion: RigidMotion, *, undeformed: bool) -> dict[str, SimulationResult]:
-    runs = {
-        choice: simulate_ked(mechanism, case, flexible=choice, rigid=motion, check=SELF_CHECK) for choice in FLEXIBLE_CHOICES
-    }
+def _ked_variants(mechanism: Mechanism, case: str, motion: RigidMotion, *, undeformed: bool, mesh: bool
+                  ) -> dict[str, SimulationResult]:
+    # the variants of one case share the structures and the prepared instants (`cache`); the
+    # study reports no joint forces and no stresses, so none are recovered (the mesh fields only
+    # for the run it exports, ``mesh``: all flexible)
+    shared: dict[str, Any] = {}
+
+    def ked(flexible: str, fields: bool = False, **options: Any) -> SimulationResult:
+        opts = KedOptions(flexible=flexible, check=SELF_CHECK, reactions=False, fields=fields, **options)
+        return simulate_ked(mechanism, case, opts, rigid=motion, cache=shared)
+
+    runs = {choice: ked(choice, fields=mesh and choice == "all") for choice in FLEXIBLE_CHOICES}
     # the seed's structure (no geometric stiffness) beside it: what the geometric stiffness changes
-    runs["all_no_geometric"] = simulate_ked(mechanism, case, flexible="all", rigid=motion, geometric=False, check=SELF_CHECK)
+    runs["all_no_geometric"] = ked("all", geometric=False)
     if undeformed:
-        runs["all_undeformed"] = simulate_ked(mechanism, case, flexible="all", rigid=motion, initial_state="undeformed", check=SELF_CHECK)
+        runs["all_undeformed"] = ked("all", initial_state="undeformed")
         # the same naive start on a machine with some damping: where the "initial stage" goes
-        runs["all_undeformed_damped"] = simulate_ked(
-            mechanism, case, flexible="all", rigid=motion, initial_state="undeformed", damping_ratio=COMPARISON_DAMPING,
-            check=SELF_CHECK,
-        )
+        runs["all_undeformed_damped"] = ked("all", initial_state="undeformed", damping_ratio=COMPARISON_DAMPING)
     return runs
 
 
@@ -129,7 +135,8 @@ def run_cases(mechanism: Mechanism, *, quick: bool = False, progress: bool = Tru
                 position=position,
                 rigid=to_result(motion),
             )
-            runs.ked = _ked_variants(mechanism, case.name, motion, undeformed=kind == "lifting")
+            runs.ked = _ked_variants(mechanism, case.name, motion, undeformed=kind == "lifting",
+                                     mesh=kind == "lifting" and tau == min(TAUS_S))
             out.append(runs)
             advance()
     return out
