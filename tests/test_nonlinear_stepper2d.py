@@ -156,3 +156,32 @@ def test_a_step_the_compiled_loop_cannot_take_goes_to_the_python_step() -> None:
     assert np.array_equal(tc.time, tp.time)
     qc, qp = np.asarray(tc.q), np.asarray(tp.q)
     assert np.abs(qc - qp).max() <= 1e-5 * np.abs(qp).max()
+
+
+def test_cylinder_tangents_match_finite_differences() -> None:
+    s = System2D(_hydraulic())
+    rng = np.random.default_rng(2)
+    q = s.initial_state()[0] + 0.02 * rng.normal(size=s.n_tan)
+    v = rng.normal(size=s.n_tan)
+    _, K, C, N = s.spring_forces(q, v, 0.01, tangent=True)
+    assert K is not None and C is not None and np.abs(N).min() > 10.0  # loaded: the geometric terms count
+    # central differences, step 1e-7 (m, rad; the boom is 1 m): truncation ~ h^2 F''' ~ 1e-14 K,
+    # round-off ~ 1e-16 |F| / h ~ 1e-9 of K's entries: agreement to 1e-6 of the largest entry
+    h = 1e-7
+    C_fd = np.zeros((s.n_tan, s.n_tan))
+    for i in range(s.n_tan):
+        d = np.zeros(s.n_tan)
+        d[i] = h
+        C_fd[:, i] = (s.spring_forces(q, v + d, 0.01)[0] - s.spring_forces(q, v - d, 0.01)[0]) / (2 * h)
+    ix = np.ix_(s.free, s.free)
+    # dF/dq also holds the damping force's change of direction (c l' d2l/dq2), which the tangent
+    # leaves out like the beams' (Python and compiled alike): compare without damping velocity
+    _, K0, _, _ = s.spring_forces(q, None, 0.01, tangent=True)
+    K0_fd = np.zeros((s.n_tan, s.n_tan))
+    for i in range(s.n_tan):
+        d = np.zeros(s.n_tan)
+        d[i] = h
+        K0_fd[:, i] = (s.spring_forces(q + d, None, 0.01)[0] - s.spring_forces(q - d, None, 0.01)[0]) / (2 * h)
+    assert K0 is not None
+    assert np.abs(K0 - K0_fd[ix]).max() <= 1e-6 * np.abs(K0).max()
+    assert np.abs(C - C_fd[ix]).max() <= 1e-6 * np.abs(C).max()

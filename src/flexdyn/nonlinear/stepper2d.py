@@ -370,16 +370,8 @@ class CompiledSteps2D:
             np.asarray([ld[3] for ld in loads], dtype=float),
         )
         self.con_model = (s.con_kind, s.con_nodes, s.con_offs, s.con_vecs, s.con_refs, s.con_rows)
-        # the compliant cylinders as a table of distances (their lengths, gradients, Hessians)
-        sp_ = s.springs
-        ns = len(sp_)
-        self.spring_table = (
-            np.full(ns, kernels2d.DISTANCE, dtype=np.int64),
-            np.asarray([(x[1], x[3]) for x in sp_], dtype=np.int64).reshape(-1, 2),
-            np.asarray([(*x[2], *x[4]) for x in sp_], dtype=float).reshape(-1, 4),
-            np.asarray([x[5] for x in sp_], dtype=float).reshape(-1, 2),
-            np.zeros(ns), np.arange(ns, dtype=np.int64), np.zeros(ns),
-        )
+        ns = len(s.springs)
+        self.spring_table = (*s.spring_table, np.zeros(ns))  # + the zero targets
         cap = max(38 * ns, 1)
         self.spring_buffers = (np.zeros(cap, dtype=np.int64), np.zeros(cap, dtype=np.int64), np.zeros(cap))
         self.perm, self.bw = self._ordering()

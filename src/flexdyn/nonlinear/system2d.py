@@ -311,6 +311,17 @@ class System2D:
         self.con_signals = signals
         n_h = max(K.hessian_capacity(self.con_kind), 1)
         self._h_buffers = (np.zeros(n_h, dtype=np.int64), np.zeros(n_h, dtype=np.int64), np.zeros(n_h))
+        # the compliant cylinders as distances (their lengths, gradients and Hessians; rows 0..)
+        ns = len(self.springs)
+        self.spring_table = (
+            np.full(ns, K.DISTANCE, dtype=np.int64),
+            np.asarray([(x[1], x[3]) for x in self.springs], dtype=np.int64).reshape(-1, 2),
+            np.asarray([(*x[2], *x[4]) for x in self.springs], dtype=float).reshape(-1, 4),
+            np.asarray([x[5] for x in self.springs], dtype=float).reshape(-1, 2),
+            np.zeros(ns), np.arange(ns, dtype=np.int64),
+        )
+        cap = max(38 * ns, 1)
+        self._spring_h_buffers = (np.zeros(cap, dtype=np.int64), np.zeros(cap, dtype=np.int64), np.zeros(cap))
 
     def constraint_targets(self, t: float) -> FloatArray:
         """The time-dependent part of every constraint table entry at ``t`` (rad, m)."""
@@ -453,25 +464,6 @@ class System2D:
         cth, sth = math.cos(th), math.sin(th)
         return q[3 * node: 3 * node + 2] + np.array([cth * d[0] - sth * d[1], sth * d[0] + cth * d[1]])
 
-    def _line(self, q: FloatArray, node_b: int, off_b: tuple[float, float], node_a: int, off_a: tuple[float, float],
-              ground_point: tuple[float, float]) -> tuple[float, FloatArray, FloatArray]:
-        """Length ``l`` (m), unit vector from a to b and the gradient dl/dq (n_tan,) of the line
-        between two anchor points (``node_a < 0``: ``ground_point``)."""
-        pa = self._pt(q, node_a, off_a) if node_a >= 0 else np.asarray(ground_point, dtype=float)
-        d = self._pt(q, node_b, off_b) - pa
-        length = float(np.hypot(d[0], d[1]))
-        unit = d / length
-        grad = np.zeros(self.n_tan)
-        for node, off, sign in ((node_b, off_b, 1.0), (node_a, off_a, -1.0)):
-            if node < 0:
-                continue
-            th = q[3 * node + 2]
-            cth, sth = math.cos(th), math.sin(th)
-            grad[3 * node] += sign * unit[0]
-            grad[3 * node + 1] += sign * unit[1]
-            grad[3 * node + 2] += sign * (unit[0] * (-sth * off[0] - cth * off[1]) + unit[1] * (cth * off[0] - sth * off[1]))
-        return length, unit, grad
-
     def spring_forces(self, q: FloatArray, v: FloatArray | None, t: float, *, tangent: bool = False
                       ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
         """Forces of the compliant cylinders: generalised force (n_tan,), stiffness and damping
@@ -479,44 +471,34 @@ class System2D:
 
         ``N = k(l_p) (l - l_p) + c (l' - l_p')``; the stiffness tangent is
         ``k g g^T + N d2l/dq2`` (the second term is the geometric stiffness of the loaded
-        cylinder: ``N/l`` across the line, and the turning of rigid-body offsets).
+        cylinder: ``N/l`` across the line, and the turning of rigid-body offsets). The length
+        ``l``, its gradient ``g`` and ``N d2l/dq2`` come from the distance kernel
+        (`kernels2d.constraints` with the forces as multipliers), as in the compiled steps.
         """
-        n = self.n_tan
-        F = np.zeros(n)
-        forces = np.zeros(len(self.springs))
-        K = np.zeros((n, n)) if tangent else None
+        n, ns, nf = self.n_tan, len(self.springs), len(self.free)
+        table = self.spring_table
+        lengths, grads = np.zeros(ns), np.zeros((ns, n))
+        hr, hc, hv = self._spring_h_buffers
+        kernels2d.constraints(q, np.zeros(ns), *table, np.zeros(ns), lengths, grads, hr, hc, hv, False)
         beta = self.model.rayleigh_beta  # stiffness-proportional damping acts on the oil columns too
-        C = np.zeros((n, n)) if tangent and (beta > 0 or any(sp[0].damping > 0 for sp in self.springs)) else None
-        for i, (cy, nb, db, na, da, gp, L0) in enumerate(self.springs):
-            length, unit, grad = self._line(q, nb, db, na, da, gp)
+        forces, ks, cs = np.zeros(ns), np.zeros(ns), np.zeros(ns)
+        for i, (cy, *_, L0) in enumerate(self.springs):
             lp, lpd = (cy.length(t)[:2] if cy.length is not None else (L0, 0.0))
-            k = cy.stiffness_at(lp)
-            N = k * (length - lp)
-            c = cy.damping + beta * k
-            if c > 0 and v is not None:
-                N += c * (float(grad @ v) - lpd)
-            forces[i] = N
-            F += N * grad
-            if K is not None:
-                K += k * np.outer(grad, grad)
-                # d2l/dq2: (I - u u^T)/l on the point displacements, -u.(R off) on a turning offset
-                J = np.zeros((2, n))
-                for node, off, sign in ((nb, db, 1.0), (na, da, -1.0)):
-                    if node < 0:
-                        continue
-                    th = q[3 * node + 2]
-                    cth, sth = math.cos(th), math.sin(th)
-                    J[0, 3 * node] += sign
-                    J[1, 3 * node + 1] += sign
-                    J[:, 3 * node + 2] += sign * np.array([-sth * off[0] - cth * off[1], cth * off[0] - sth * off[1]])
-                    K[3 * node + 2, 3 * node + 2] += N * sign * -float(unit @ np.array([cth * off[0] - sth * off[1],
-                                                                                          sth * off[0] + cth * off[1]]))
-                P = (np.eye(2) - np.outer(unit, unit)) / length
-                K += N * (J.T @ P @ J)
-                if C is not None:
-                    C += c * np.outer(grad, grad)
-        ix = np.ix_(self.free, self.free)
-        return F, (K[ix] if K is not None else None), (C[ix] if C is not None else None), forces
+            ks[i] = cy.stiffness_at(lp)
+            cs[i] = cy.damping + beta * ks[i]
+            forces[i] = ks[i] * (lengths[i] - lp)
+            if cs[i] > 0 and v is not None:
+                forces[i] += cs[i] * (float(grads[i] @ v) - lpd)
+        F = grads.T @ forces
+        if not tangent:
+            return F, None, None, forces
+        gf = grads[:, self.free]
+        K = np.zeros((nf + 1, nf + 1))
+        nh = kernels2d.constraints(q, forces, *table, np.zeros(ns), np.zeros(ns), np.zeros((ns, n)), hr, hc, hv, True)
+        kernels2d.scatter_triplets(K, self.free_map, hr, hc, hv, int(nh))
+        Kf = K[:nf, :nf] + (gf.T * ks) @ gf
+        C = (gf.T * cs) @ gf if (beta > 0 or any(cy.damping > 0 for cy, *_ in self.springs)) else None
+        return F, Kf, C, forces
 
     def constraint_jacobian_full(self, q: FloatArray) -> FloatArray:
         """Constraint Jacobian (n_con, n_tan)."""
