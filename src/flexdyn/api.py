@@ -146,7 +146,8 @@ def _simulate_serial_arm(m: Model, method: str, opts: Options, progress: bool) -
     assert isinstance(opts, NonlinearOptions) and m.flexible is not None
     settings = dataclasses.replace(m.flexible, time_step=opts.dt if opts.dt is not None else m.flexible.time_step,
                                    rho_inf=opts.rho(m.flexible.rho_inf))
-    start = opts.start(("undeformed", "static"), settings.start, "serial arms")
+    default = "given" if settings.state_file is not None else settings.start
+    start = opts.start(("undeformed", "static", "given"), default, "serial arms")
     return flexible_analysis(arm, settings, start=start, options=opts, progress=progress)
 
 
@@ -156,6 +157,8 @@ def _simulate_flexible_system(m: Model, case: str, opts: NonlinearOptions, progr
     chosen = m.settings[case]
     resolved = dataclasses.replace(opts, rho_inf=opts.rho(chosen.rho_inf),
                                    output_every=opts.output_every if opts.output_every is not None else chosen.output_every)
+    if chosen.state_file is not None and opts.state_file is None and opts.initial_state is None:
+        resolved = dataclasses.replace(resolved, state_file=chosen.state_file)  # the file's [system] state_file
     return simulate_system(m.description, t_end=chosen.t_end, dt=opts.dt if opts.dt is not None else chosen.dt,
                            options=resolved, progress=progress)
 

@@ -5,6 +5,7 @@ Example (``examples/single_link.toml``)::
     [system]
     name = "single flexible link"
     dim = 2                      # 2 or 3
+    # state_file = "start.csv"   # start from this state (docs/model-format.md; relative to this file)
     gravity = [0, 0]             # m/s^2 (any acceleration unit)
     rayleigh_beta = 0            # s, strain-rate damping (optional); rayleigh_alpha 1/s
 
@@ -78,6 +79,7 @@ Angle signals are in rad, torque signals in N m, load scales in 1 (any unit pint
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,6 +99,7 @@ from flexdyn.model.flexible import (
     PointLoad, PointMass, PointOutput, PrescribedAngle, RigidBody, SliderConstraint, StressProbe,
 )
 from flexdyn.model.signals import Signal, check_bounded, parse_signal
+from flexdyn.model.state_file import state_file_key
 
 __all__ = ["SimulationSettings", "load_flexible_system", "flexible_system_from_dict", "is_flexible_system_file"]
 
@@ -107,13 +110,16 @@ _TOP = ("system", "materials", "sections", "beams", "bodies", "point_masses", "j
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SimulationSettings:
     """One case: end time and step (s), spectral radius (None: not in the file, the method's
-    default `flexdyn.nonlinear.options.DEFAULT_RHO_INF`), output decimation."""
+    default `flexdyn.nonlinear.options.DEFAULT_RHO_INF`), output decimation, and the file's
+    ``[system] state_file`` (absolute path; the start of every case unless a run option says
+    otherwise)."""
 
     name: str
     t_end: float
     dt: float
     rho_inf: float | None = None
     output_every: int = 1
+    state_file: str | None = None
 
 
 def is_flexible_system_file(path: str | Path) -> bool:
@@ -298,6 +304,7 @@ def flexible_system_from_dict(data: dict[str, Any], *, source: str | None = None
             pc.add(f"{key}: unknown top-level table; known: {', '.join(_TOP)}")
     sysr = TableReader(data.get("system", {}), "system", pc)
     name = sysr.string("name", default=Path(src).stem) or Path(src).stem
+    state_file = state_file_key(sysr, source)
     dim = sysr.integer("dim")
     if dim is not None and dim not in (2, 3):
         pc.add(f"system.dim = {dim!r} must be 2 or 3")
@@ -452,6 +459,8 @@ def flexible_system_from_dict(data: dict[str, Any], *, source: str | None = None
         st = _settings(table, cname, f"cases.{cname}", pc)
         if st is not None:
             cases[cname] = st
+    if state_file is not None:
+        cases = {k: dataclasses.replace(c, state_file=state_file) for k, c in cases.items()}
     _check_size(beams, dim, cases, pc)
     # anchors name beams and bodies alike: those two share a namespace; each other kind has its
     # own (an output may be named after the body it follows)

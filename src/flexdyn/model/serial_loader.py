@@ -69,6 +69,7 @@ from flexdyn.model.sections import Section
 from flexdyn.model.serial_arm import JOINT_TYPES, DHParameters, RigidBodyInertia, SerialArm, SerialLink
 from flexdyn.model.limits import MAX_ELEMENTS, check_count, check_memory
 from flexdyn.model.signals import MAX_POLYNOMIAL_DEGREE, PolynomialSignal, Signal, parse_signal
+from flexdyn.model.state_file import state_file_key
 
 __all__ = ["load_serial_arm", "serial_arm_from_dict", "FlexibleSettings", "parse_flexible_settings", "START_STATES"]
 
@@ -299,12 +300,16 @@ class FlexibleSettings:
     start
         Initial state of the flexible arm: ``"undeformed"`` at rest (as a multibody model started
         from its CAD geometry, the seed's case) or ``"static"`` (static equilibrium under gravity).
+    state_file
+        A 3D state file to start from instead (absolute path; the file's ``state_file`` key is
+        relative to the model file; `flexdyn.model.state_file`).
     """
 
     elements_per_link: tuple[int, ...]
     time_step: float = 5e-4
     rho_inf: float = 0.9
     start: str = "undeformed"
+    state_file: str | None = None
 
     def __post_init__(self) -> None:
         if self.start not in START_STATES:
@@ -322,7 +327,8 @@ def _check_flexible_size(collector: ProblemCollector, elements: tuple[int, ...])
 
 
 def parse_flexible_settings(table: Any, n_links: int, source: str | None = None) -> FlexibleSettings:
-    """Read the optional ``[flexible]`` table (``elements_per_link``, ``time_step``, ``rho_inf``, ``start``)."""
+    """Read the optional ``[flexible]`` table (``elements_per_link``, ``time_step``, ``rho_inf``,
+    ``start``, ``state_file``: relative to the model file ``source``)."""
     if table is None:
         return FlexibleSettings(elements_per_link=(4,) * n_links)
     c = ProblemCollector(source)
@@ -339,6 +345,9 @@ def parse_flexible_settings(table: Any, n_links: int, source: str | None = None)
     dt = r.quantity("time_step", "time", default=5e-4, positive=True)
     rho = r.number("rho_inf", default=0.9, minimum=0.0, maximum=1.0)
     start = r.string("start", START_STATES, default="undeformed") or "undeformed"
+    state_file = state_file_key(r, source)
+    if state_file is not None and "start" in table:
+        r.problem("state_file", f"a state file is the start; give start = {start!r} or state_file, not both")
     r.unknown_keys()
     c.raise_if_any()
-    return FlexibleSettings(elements_per_link=elements, time_step=dt, rho_inf=rho, start=start)
+    return FlexibleSettings(elements_per_link=elements, time_step=dt, rho_inf=rho, start=start, state_file=state_file)

@@ -1,12 +1,15 @@
 """A given initial elastic state: nodal displacements and velocities on the beam mesh, as CSV.
 
-Format (planar ``[system]`` models; docs/model-format.md, "Initial state file"): a header row
-``part,node,ux,uy,rz,vx,vy,wz`` and one row per node. ``part`` names a beam (``node`` 0 ..
-``n_elements``, from its start) or a rigid body (``node`` 0, its reference point); ``ux, uy``
-(m) and ``rz`` (rad) are the displacement and rotation from the model's reference
-configuration, global axes; ``vx, vy`` (m/s) and ``wz`` (rad/s) the velocities. Every node of
-every beam and body appears exactly once. A run's end state written by `write_state_csv` is
-such a file, so a run can be continued from where another ended.
+Format (docs/model-format.md, "Initial state file"): a header row and one row per node.
+Planar models: ``part,node,ux,uy,rz,vx,vy,wz``; 3D models:
+``part,node,ux,uy,uz,rx,ry,rz,vx,vy,vz,wx,wy,wz``. ``part`` names a beam (``node`` 0 ..
+``n_elements``, from its start) or a rigid body (``node`` 0, its reference point); ``ux, uy,
+uz`` (m) are the displacement from the model's reference configuration, global axes; ``rz``
+(2D, rad) the rotation from it, and in 3D ``rx, ry, rz`` (rad) the rotation vector from it,
+global axes (the node's orientation is ``exp(hat(r)) R_ref``); ``vx, vy, vz`` (m/s) and ``wz``
+or ``wx, wy, wz`` (rad/s, global axes) the velocities. Every node of every beam and body
+appears exactly once. A run's end state written by `write_state_csv` is such a file, so a run
+can be continued from where another ended.
 """
 
 from __future__ import annotations
@@ -23,18 +26,28 @@ from numpy.typing import NDArray
 
 from flexdyn.errors import ModelError, ProblemCollector
 from flexdyn.io import atomic_write_text
+from flexdyn.model.fields import TableReader
 from flexdyn.model.flexible import FlexibleSystem
 
 FloatArray = NDArray[np.float64]
 
 STATE_COLUMNS_2D = ("part", "node", "ux", "uy", "rz", "vx", "vy", "wz")
-_UNITS = {"ux": "m", "uy": "m", "rz": "rad", "vx": "m/s", "vy": "m/s", "wz": "rad/s"}
+STATE_COLUMNS_3D = ("part", "node", "ux", "uy", "uz", "rx", "ry", "rz", "vx", "vy", "vz", "wx", "wy", "wz")
+_UNITS = {**{k: "m" for k in ("ux", "uy", "uz")}, **{k: "rad" for k in ("rx", "ry", "rz")},
+          **{k: "m/s" for k in ("vx", "vy", "vz")}, **{k: "rad/s" for k in ("wx", "wy", "wz")}}
+
+
+def state_columns(dim: int) -> tuple[str, ...]:
+    """The header of a state file for a ``dim``-D model."""
+    return STATE_COLUMNS_2D if dim == 2 else STATE_COLUMNS_3D
 _MAX_BYTES = 64 * 1024 * 1024  # a state file is one row per node; refuse anything absurd before reading
 
 
 @dataclass(frozen=True, slots=True)
 class PartState:
-    """Displacements (n_nodes, 3) (m, m, rad) and velocities (n_nodes, 3) (m/s, m/s, rad/s) of one part."""
+    """Displacements and velocities of one part's nodes: 2D (n_nodes, 3) ``[ux, uy, rz]`` (m, m,
+    rad) and ``[vx, vy, wz]``; 3D (n_nodes, 6) ``[ux, uy, uz, rx, ry, rz]`` (m, rad: a global
+    rotation vector) and ``[vx, vy, vz, wx, wy, wz]`` (m/s, rad/s, global axes)."""
 
     displacement: FloatArray
     velocity: FloatArray
@@ -58,9 +71,8 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
     """
     p = Path(path)
     src = str(p)
-    if model.dim != 2:
-        raise ModelError(f"initial state file: model '{model.name}' is {model.dim}D; state files are read for "
-                         "planar (dim = 2) models only", src)
+    columns = state_columns(model.dim)
+    k = (len(columns) - 2) // 2  # values per node in each of displacement and velocity
     if not p.is_file():
         raise ModelError("initial state file: not found, or not a regular file", src)
     if p.stat().st_size > _MAX_BYTES:
@@ -68,20 +80,20 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
     counts = part_node_counts(model)
     pc = ProblemCollector(src)
     seen: dict[tuple[str, int], int] = {}
-    data = {name: (np.zeros((n, 3)), np.zeros((n, 3))) for name, n in counts.items()}
+    data = {name: (np.zeros((n, k)), np.zeros((n, k))) for name, n in counts.items()}
     with p.open(newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
     if not rows:
-        raise ModelError(f"initial state file: empty; the first row must be the header {','.join(STATE_COLUMNS_2D)}", src)
+        raise ModelError(f"initial state file: empty; the first row must be the header {','.join(columns)}", src)
     header = [h.strip() for h in rows[0]]
-    if tuple(header) != STATE_COLUMNS_2D:
+    if tuple(header) != columns:
         raise ModelError(f"initial state file, line 1: header {','.join(header)!r} must be exactly "
-                         f"{','.join(STATE_COLUMNS_2D)!r}", src)
+                         f"{','.join(columns)!r} (a {model.dim}D model)", src)
     for line_no, row in enumerate(rows[1:], start=2):
         if not any(cell.strip() for cell in row):
             continue
-        if len(row) != len(STATE_COLUMNS_2D):
-            pc.add(f"line {line_no}: {len(row)} values, the header has {len(STATE_COLUMNS_2D)}")
+        if len(row) != len(columns):
+            pc.add(f"line {line_no}: {len(row)} values, the header has {len(columns)}")
             continue
         part, node_text = row[0].strip(), row[1].strip()
         if part not in counts:
@@ -102,7 +114,7 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
             continue
         seen[(part, node)] = line_no
         values = []
-        for col, cell in zip(STATE_COLUMNS_2D[2:], row[2:]):
+        for col, cell in zip(columns[2:], row[2:]):
             try:
                 x = float(cell)
             except ValueError:
@@ -111,7 +123,7 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
                 pc.add(f"line {line_no}, column {col}: {cell.strip()!r} must be a finite number ({_UNITS[col]})")
             values.append(x)
         u, v = data[part]
-        u[node], v[node] = values[:3], values[3:]
+        u[node], v[node] = values[:k], values[k:]
     missing = [f"'{name}' node {i}" for name, n in counts.items() for i in range(n) if (name, i) not in seen]
     if missing:
         shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
@@ -120,8 +132,28 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
     return {name: PartState(u, v) for name, (u, v) in data.items()}
 
 
+def state_file_key(reader: TableReader, source: str | None) -> str | None:
+    """The optional ``state_file`` key of a model file's table (``[system]``, a serial arm's
+    ``[flexible]``): the path of a state file, relative to the model file's folder (or absolute),
+    returned absolute; the file must exist. ``None`` when the key is absent or bad (the problem
+    is collected)."""
+    if not reader.has("state_file"):
+        return None
+    value = reader.string("state_file")
+    if value is None:
+        return None
+    folder = Path(source).parent if source else Path.cwd()
+    path = Path(value) if Path(value).is_absolute() else folder / value
+    if not path.is_file():
+        reader.collector.add(f"{reader.field('state_file')} = {value!r}: no such file ({path}); the path is "
+                             "relative to the model file's folder")
+        return None
+    return str(path.resolve())
+
+
 def write_state_csv(path: str | os.PathLike[str], states: dict[str, PartState]) -> Path:
-    """Write ``states`` (part name to `PartState`) as an initial-state file, atomically."""
+    """Write ``states`` (part name to `PartState`) as an initial-state file, atomically (the 2D
+    or 3D header by the states' width)."""
     parts: list[str] = []
     nodes: list[int] = []
     rows: list[FloatArray] = []
@@ -130,13 +162,14 @@ def write_state_csv(path: str | os.PathLike[str], states: dict[str, PartState]) 
             parts.append(name)
             nodes.append(i)
             rows.append(np.concatenate((st.displacement[i], st.velocity[i])))
-    values = np.asarray(rows, dtype=float).reshape(-1, 6)
+    width = 2 * next((st.displacement.shape[1] for st in states.values()), 3)
+    values = np.asarray(rows, dtype=float).reshape(-1, width)
     buffer = io.StringIO()  # part names are text, so not atomic_write_csv's numeric table
     w = csv.writer(buffer, lineterminator="\n")
-    w.writerow(STATE_COLUMNS_2D)
+    w.writerow(STATE_COLUMNS_2D if width == 6 else STATE_COLUMNS_3D)
     for name, i, vals in zip(parts, nodes, values):
         w.writerow([name, i, *("%.17g" % x for x in vals)])  # round-trips a float64 exactly
     return atomic_write_text(path, buffer.getvalue())
 
 
-__all__ = ["STATE_COLUMNS_2D", "PartState", "part_node_counts", "read_state_csv", "write_state_csv"]
+__all__ = ["STATE_COLUMNS_2D", "STATE_COLUMNS_3D", "state_columns", "state_file_key", "PartState", "part_node_counts", "read_state_csv", "write_state_csv"]

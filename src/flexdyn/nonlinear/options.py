@@ -48,8 +48,9 @@ class NonlinearOptions:
         same start as KED; serial arms their ``[flexible] start``; ``[system]`` files
         ``undeformed``).
     state_file
-        Planar ``[system]`` models: a CSV of nodal displacements and velocities to start from
-        (`flexdyn.model.state_file`; docs/model-format.md). Excludes ``initial_state``.
+        ``[system]`` models (2D and 3D) and serial arms: a CSV of nodal displacements and
+        velocities to start from (`flexdyn.model.state_file`; docs/model-format.md). Excludes
+        ``initial_state``.
     flexible
         Planar mechanisms: flexible parts as in KED (``"all"``, ``"cylinders"``, ``"links"`` or
         names); the others are rigid.
@@ -129,7 +130,7 @@ class NonlinearOptions:
         if self.state_file is not None:
             if "given" not in allowed:
                 raise ModelError(f"nonlinear: option state_file = {self.state_file!r} does not apply to {what}; "
-                                 "state files start planar [system] models")
+                                 "state files start [system] models (2D and 3D) and serial arms")
             return "given"
         if self.initial_state is None:
             return default

@@ -100,13 +100,17 @@ def flexible_analysis(
     ``arm.end_time``). Returns the engine's `SimulationResult` (``point:tip``, ``point:<link>.end``,
     ``joint_angle:<j>``, ``joint_torque:<j>``, prismatic joints' ``joint_position:<j>`` (m),
     ``joint_velocity:<j>`` (m/s), ``joint_force:<j>`` (N), ``stress_vm_max:<link>``, energies). ``start``
-    overrides ``settings.start``; ``options`` sets the integrator (its ``rho_inf`` and
-    ``initial_state`` are those of ``settings``)."""
+    (``"undeformed"``, ``"static"`` or ``"given"``: from ``options.state_file``, else
+    ``settings.state_file``) overrides ``settings.start`` (and ``settings.state_file``);
+    ``options`` sets the integrator (its ``rho_inf`` and start are those of ``settings``)."""
     from flexdyn.nonlinear.spatial.simulate3d import simulate
 
     model = build_flexible_model(arm, settings, stiffness_scale=stiffness_scale)
+    chosen = start if start is not None else ("given" if settings.state_file is not None else settings.start)
+    given_file = options.state_file if options is not None and options.state_file is not None else settings.state_file
     opts = NonlinearOptions.of(options, {"rho_inf": settings.rho_inf,
-                                         "initial_state": settings.start if start is None else start})
+                                         "initial_state": None if chosen == "given" else chosen,
+                                         "state_file": given_file if chosen == "given" else None})
     res = simulate(model, t_end=arm.end_time if t_end is None else t_end, dt=settings.time_step, options=opts,
                    progress=progress)
     for law, slides in zip(arm.joint_laws, arm.dh.is_prismatic):

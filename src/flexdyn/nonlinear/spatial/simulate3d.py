@@ -113,6 +113,10 @@ def static_equilibrium(
                              n_increments=n_increments, max_step=0.2, tol=tol, max_iterations=max_iterations)
 
 
+#: the starts of a 3D run: the reference pose at rest, static equilibrium, a state file
+STARTS_3D = ("undeformed", "static", "given")
+
+
 def simulate_trajectory(
     model: FlexibleSystem,
     *,
@@ -126,8 +130,13 @@ def simulate_trajectory(
 ) -> tuple[System3D, Trajectory3D]:
     """Integrate ``model``; return ``(system, trajectory)``. Arguments as in `simulate`."""
     opts = NonlinearOptions.of(options, given)
-    start = opts.start(("undeformed", "static"), "undeformed", "3D models")
+    start = opts.start(STARTS_3D, "undeformed", "3D models")
     sys_ = system if system is not None else System3D(model)
+    if state0 is None and start == "given":
+        from flexdyn.nonlinear.spatial.given_state3d import state_from_file
+
+        assert opts.state_file is not None
+        state0 = state_from_file(sys_, opts.state_file)
     if state0 is None and start == "static":
         q_eq, _ = static_equilibrium(sys_, t=0.0)
         state0 = (q_eq, np.zeros(sys_.n_tan))
@@ -159,7 +168,10 @@ def simulate(
         ``output_every``); ``initial_state``: ``"undeformed"`` (default: reference pose, at rest;
         gravity then makes the structure ring about its static deflection) or ``"static"`` (at
         rest in the static equilibrium under gravity and loads at t = 0, joints at their initial
-        angles: the physical start of a machine that was standing still).
+        angles: the physical start of a machine that was standing still); ``state_file``: start
+        from the nodal displacements, rotations and velocities of a CSV
+        (`flexdyn.model.state_file`, 3D columns; `given_state3d.write_final_state_3d` writes a
+        run's end state in it).
     state0
         ``(q0, v0)``: start from this state instead (``v0`` must satisfy the velocity constraints,
         e.g. `System3D.rigid_motion_velocity`).
@@ -178,7 +190,7 @@ def simulate(
     sys_, traj = simulate_trajectory(model, t_end=t_end, dt=dt, options=opts, state0=state0, progress=progress)
     res = result_from_trajectory(model, sys_, traj, stations=stations)
     res.meta.update({"dt_s": dt, "rho_inf": opts.rho(), "newton_tol": opts.newton_tol,
-                     "start": "given" if state0 is not None else opts.start(("undeformed", "static"), "undeformed", "3D models")})
+                     "start": "given" if state0 is not None else opts.start(STARTS_3D, "undeformed", "3D models")})
     return res
 
 
