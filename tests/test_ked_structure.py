@@ -350,3 +350,38 @@ def test_elementwise_rotations_equal_the_block_diagonal_products() -> None:
     assert np.abs(_to_body_axes(T, c, s, 1) - Rt @ T).max() <= tol
     assert np.abs(rotate_triples(v, ang) - np.einsum("sij,sj->si", R, v)).max() <= tol
     assert np.abs(rotate_triples(v, ang, inverse=True) - np.einsum("sij,sj->si", Rt, v)).max() <= tol
+
+
+def test_damping_table_is_read_by_both_methods_and_options_replace_it() -> None:
+    """A mechanism file's [damping] table is the model's; a run option replaces its part; KED's
+    Newmark solver refuses the parts it cannot take; an over-critical Rayleigh mode is refused."""
+    import dataclasses as dc
+
+    from flexdyn.errors import ModelError, SolverError
+    from flexdyn.model.fields import load_toml
+    from flexdyn.model.mechanism_loader import mechanism_from_dict
+    from flexdyn.nonlinear import method
+
+    data = load_toml(EXAMPLES / "hydraulic_boom.toml")
+    data["damping"] = {"rayleigh_beta": "4e-4 s", "cylinders": {"lift": "1e5 N s/m"}}
+    mech = mechanism_from_dict(data)
+    assert mech.damping.rayleigh_beta == pytest.approx(4e-4) and mech.damping.cylinder_damping("lift") == 1e5
+    held = dc.replace(mech.case("holding"), dt=0.005, t_end=0.05)
+    mech = dc.replace(mech, cases={**mech.cases, "holding": held})
+    r = simulate_ked(mech, "holding", KedOptions(flexible="cylinders", initial_state="undeformed", check="off"))
+    assert r.meta["damping"]["rayleigh_beta_s"] == pytest.approx(4e-4)
+    assert r.meta["damping"]["cylinder_N_s_per_m"] == {"lift": 1e5}
+    r2 = simulate_ked(mech, "holding", KedOptions(flexible="cylinders", initial_state="undeformed", check="off",
+                                                  rayleigh_beta=0.0, cylinder_damping=0.0))
+    assert r2.meta["damping"]["rayleigh_beta_s"] == 0.0 and r2.meta["damping"]["cylinder_N_s_per_m"] == {"lift": 0.0}
+    from flexdyn.nonlinear.options import NonlinearOptions
+
+    nl = method.run(mech, held, NonlinearOptions(substeps=1, flexible="cylinders", initial_state="undeformed"))
+    assert nl.meta["rayleigh_beta_s"] == pytest.approx(4e-4) and nl.meta["cylinder_damping_N_s_per_m"] == {"lift": 1e5}
+    with pytest.raises(ModelError, match="modal solver"):
+        simulate_ked(mech, "holding", KedOptions(flexible="cylinders", solver="newmark", check="off"))
+    with pytest.raises(SolverError, match="over-critical"):
+        simulate_ked(mech, "holding", KedOptions(flexible="cylinders", check="off", rayleigh_beta=1.0))
+    bad = dict(data, damping={"modal_ratio": 1.5, "cylinders": {"nope": "1 N s/m"}})
+    with pytest.raises(ModelError, match="modal_ratio"):
+        mechanism_from_dict(bad)

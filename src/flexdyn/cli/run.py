@@ -77,7 +77,13 @@ def add_method_arguments(p: Any) -> None:
     ked.add_argument("--no-geometric-stiffness", action="store_true", default=None,
                      help="leave out the geometric stiffness of the kineto-static forces (the seed's structure)")
     ked.add_argument("--damping", type=float, default=None, metavar="ZETA",
-                     help="modal damping ratio, ked and nonlinear (the first mode's; default 0)")
+                     help="modal damping ratio, ked and nonlinear (the first mode's; default: the file's [damping], else 0)")
+    ked.add_argument("--rayleigh-alpha", type=float, default=None, metavar="1/S",
+                     help="Rayleigh mass-proportional damping, 1/s (ked and nonlinear; default: the file's [damping])")
+    ked.add_argument("--rayleigh-beta", type=float, default=None, metavar="S",
+                     help="Rayleigh stiffness-proportional damping, s (ked and nonlinear; default: the file's [damping])")
+    ked.add_argument("--cylinder-damping", type=float, default=None, metavar="N_S_PER_M",
+                     help="dashpot on every flexible cylinder, N s/m (ked and nonlinear; default: the file's [damping])")
     ked.add_argument("--substeps", type=int, default=None, metavar="N", help="Newmark steps per segment (newmark solver; default 50)")
     nl = p.add_argument_group("method nonlinear")
     nl.add_argument("--nl-substeps", type=int, default=None, metavar="N",
@@ -102,14 +108,17 @@ def method_keywords(args: argparse.Namespace, kind: str) -> dict[str, Any]:
                  "n_segments": args.segments, "damping_ratio": args.damping, "substeps": args.substeps,
                  "max_rotation": args.max_rotation, "n_modes": args.modes, "tolerance": args.ked_tolerance,
                  "check": args.check, "frame": args.frame,
-                 "geometric": False if args.no_geometric_stiffness else None}
+                 "geometric": False if args.no_geometric_stiffness else None,
+                 "rayleigh_alpha": args.rayleigh_alpha, "rayleigh_beta": args.rayleigh_beta,
+                 "cylinder_damping": args.cylinder_damping}
         if args.mode_cutoff is not None:  # 0 keeps every mode (None in KedOptions)
             given["mode_cutoff"] = None if args.mode_cutoff == 0 else args.mode_cutoff
     elif args.method == "nonlinear":
         given = {"substeps": args.nl_substeps, "rho_inf": args.rho_inf,
                  "initial_state": args.nl_initial_state or args.initial_state, "state_file": args.state_file}
         if kind == "mechanism":  # the KED flags the nonlinear method shares on mechanisms
-            given.update(flexible=args.flexible, damping_ratio=args.damping)
+            given.update(flexible=args.flexible, damping_ratio=args.damping, rayleigh_alpha=args.rayleigh_alpha,
+                         rayleigh_beta=args.rayleigh_beta, cylinder_damping=args.cylinder_damping)
     return {k: v for k, v in given.items() if v is not None or k == "mode_cutoff"}
 
 

@@ -97,10 +97,11 @@ def rotate_states(structure: InstantaneousStructure, states: list[StructureState
     K = turn(np.stack([st.K for st in states]))
     T = _to_body_axes(np.stack([st.T for st in states]), c, s, 1)
     P, Pg, Pe = (back(np.stack([getattr(st, f) for st in states])) for f in ("P", "P_gravity", "P_external"))
+    C = turn(np.stack([st.C for st in states if st.C is not None])) if states[0].C is not None else None
     return [
         StructureState(
             M=M[i], K=K[i], T=np.ascontiguousarray(T[i]), P=P[i], P_gravity=Pg[i], P_external=Pe[i],
-            cylinder_stiffness=st.cylinder_stiffness, label=st.label,
+            cylinder_stiffness=st.cylinder_stiffness, label=st.label, C=None if C is None else C[i],
         )
         for i, st in enumerate(states)
     ]

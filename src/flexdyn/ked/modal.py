@@ -47,7 +47,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexdyn.errors import ModelError
+from flexdyn.errors import ModelError, SolverError
 from flexdyn.ked.base import KedSolver
 from flexdyn.ked.energy import EnergyLedger, modal_energy as _modal_energy
 from flexdyn.ked.linalg import modes, static_solver
@@ -250,6 +250,17 @@ class ModalDuhamel(KedSolver):
                 self._phi = T @ phi_r  # constrained modes in the full coordinates
             if mats.modes is None:
                 self.stats.eigensolves += 1
+            if mats.damping is not None:  # per-mode ratios of these modes (Rayleigh, dashpots)
+                zeta_k = np.asarray(mats.damping, dtype=float)[: self.n_freq]
+                if np.any(zeta_k >= 1.0) or not np.all(np.isfinite(zeta_k)):
+                    i = int(np.argmax(~np.isfinite(zeta_k) | (zeta_k >= 1.0)))
+                    raise SolverError(
+                        f"KED modal solver: mode {i + 1} ({self._omega[i] / (2 * np.pi):.4g} Hz) at {where} has damping ratio "
+                        f"{zeta_k[i]:.3g} >= 1 (over-critical: Rayleigh alpha/(2 omega) + beta omega/2 plus the dashpots); "
+                        "the Duhamel steps need under-critical modes: lower the damping or keep fewer modes (n_modes)",
+                        step=k,
+                    )
+                self._zeta = zeta_k
             self._Mphi = np.asarray(mats.M @ self._phi)
             self._eta = self._Mphi.T @ self._q
             self._etadot = self._Mphi.T @ self._v

@@ -41,8 +41,10 @@ class KedOptions:
         (see `flexdyn.ked.simulate`).
     n_frequencies
         Natural frequencies reported as ``frequency:<k>`` (0 to 6).
-    damping_ratio
-        Modal damping ratio, 1, in [0, 1).
+    damping_ratio, rayleigh_alpha, rayleigh_beta, cylinder_damping
+        The damping (`flexdyn.model.damping`): modal ratio (1, in [0, 1)), Rayleigh ``alpha``
+        (1/s) and ``beta`` (s), and a dashpot on every flexible cylinder (N s/m). None: the
+        mechanism file's ``[damping]`` (else none); a value given replaces the file's.
     n_modes
         Modal solver: modes kept (None: all).
     static_correction
@@ -82,7 +84,10 @@ class KedOptions:
     load: Literal["linear", "constant"] = "linear"
     hold: Literal["midpoint", "start"] = "midpoint"
     n_frequencies: int = 6
-    damping_ratio: float = 0.0
+    damping_ratio: float | None = None
+    rayleigh_alpha: float | None = None
+    rayleigh_beta: float | None = None
+    cylinder_damping: float | None = None
     n_modes: int | None = None
     static_correction: bool = False
     substeps: int | None = None
@@ -105,8 +110,11 @@ class KedOptions:
         check_choice("ked", "hold", self.hold, ("midpoint", "start"))
         check_number("ked", "n_segments", self.n_segments, "segments", minimum=1, integer=True, optional=True)
         check_number("ked", "n_frequencies", self.n_frequencies, "frequencies", minimum=0, maximum=6, integer=True)
-        check_number("ked", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0)
-        if self.damping_ratio >= 1.0:
+        check_number("ked", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0, optional=True)
+        check_number("ked", "rayleigh_alpha", self.rayleigh_alpha, "1/s", minimum=0.0, optional=True)
+        check_number("ked", "rayleigh_beta", self.rayleigh_beta, "s", minimum=0.0, optional=True)
+        check_number("ked", "cylinder_damping", self.cylinder_damping, "N s/m", minimum=0.0, optional=True)
+        if self.damping_ratio is not None and self.damping_ratio >= 1.0:
             raise ModelError(f"ked: option damping_ratio = {self.damping_ratio!r} must lie in [0, 1) (under-critical)")
         check_number("ked", "n_modes", self.n_modes, "modes", minimum=1, integer=True, optional=True)
         check_number("ked", "substeps", self.substeps, "steps per segment", minimum=1, integer=True, optional=True)
@@ -130,7 +138,7 @@ class KedOptions:
 
     def solver_options(self) -> dict[str, Any]:
         """Keywords of the chosen integrator (`flexdyn.ked.integrate.SOLVERS`)."""
-        out: dict[str, Any] = {"damping_ratio": float(self.damping_ratio)}
+        out: dict[str, Any] = {}
         if self.solver == "newmark":
             out["substeps"] = int(self.substeps or NEWMARK_SUBSTEPS)
         if self.n_modes is not None:

@@ -71,6 +71,7 @@ from flexdyn.ked.section_forces import element_section_forces
 from flexdyn.ked.structure import InstantaneousStructure, StructureState, build_structure
 from flexdyn.ked.system import SegmentMatrices, SegmentSequence
 from flexdyn.ked.threads import single_blas_thread
+from flexdyn.model.damping import Damping
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.results import SimulationResult, SolverStats
 from flexdyn.rigid.dense_output import resample_motion
@@ -132,6 +133,33 @@ def static_responses_and_modes(states: list[StructureState]) -> tuple[FloatArray
     return (*static_responses(states), natural_modes(states))
 
 
+def mode_damping_ratios(damping: Damping, state: StructureState, modes: tuple[FloatArray, FloatArray]
+                        ) -> tuple[FloatArray, float]:
+    """Per-mode damping ratios of ``state`` (modes ``(omega, phi)``) under ``damping``, and how
+    far the cylinders' dashpots are from proportional damping.
+
+    ``zeta_i = zeta_0 + alpha / (2 omega_i) + beta omega_i / 2 + (phi_i^T C phi_i) / (2 omega_i)``:
+    exact for the modal ratio and Rayleigh (``C = alpha M + beta K`` is diagonal in the modes);
+    the dashpots' ``C`` (`StructureState.C`) is not, and the modal solver keeps its diagonal. The
+    second value is the largest off-diagonal term of the modal damping matrix relative to the
+    geometric mean of its two diagonal terms, ``|c_ij| / sqrt(c_ii c_jj)`` (0: proportional)."""
+    omega, phi = modes
+    zeta = damping.modal_ratios(omega)
+    coupling = 0.0
+    if state.C is not None:
+        Cm = phi.T @ state.C @ phi
+        d = np.diag(Cm).copy()
+        zeta = zeta + d / (2.0 * omega)
+        full = np.diag(2.0 * zeta * omega)  # the modal damping matrix the solver takes, diagonal
+        full = full + Cm - np.diag(d)
+        scale = np.sqrt(np.outer(np.diag(full), np.diag(full)))
+        off = np.abs(full - np.diag(np.diag(full)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(scale > 0, off / scale, 0.0)
+        coupling = float(np.max(ratio)) if ratio.size else 0.0
+    return np.asarray(zeta), coupling
+
+
 def acceleration_jumps(qdd: FloatArray, *, ratio: float = 20.0) -> NDArray[np.int64]:
     """Grid intervals ``i`` (between samples i and i+1) across which the rigid accelerations
     jump: the largest component change, scaled by that component's range, exceeds ``ratio``
@@ -168,15 +196,18 @@ def prepared_states(
     frame: Frame = "co-rotated",
     geometric: bool = True,
     centrifugal: bool = True,
+    cylinder_damping: FloatArray | None = None,
 ) -> list[StructureState]:
     """The structures KED integrates, at the rigid grid samples ``rows``: assembled (batched),
     stiffened by the geometric stiffness of the kineto-static forces (and, co-rotated, the
-    centrifugal softening), and turned into co-rotated coordinates (`frame`)."""
+    centrifugal softening), and turned into co-rotated coordinates (`frame`);
+    ``cylinder_damping`` (N s/m per flexible cylinder) adds the dashpots' ``C``."""
     scales = rigid.mass_model.force_scale(rigid.time[rows]) if len(structure.force_att) else np.zeros((0, len(rows)))
     force_scales = scales.T if len(scales) else None
     states = structure.states(
         rigid.q[rows], rigid.qd[rows], rigid.qdd[rows], rigid.time[rows],
         force_scales=force_scales, cylinder_stiffness=structure.cylinder_stiffness_along(rigid.q[rows]),
+        cylinder_damping=cylinder_damping,
     )
     if geometric:
         K_geo = geometric_stiffness_along(structure, rigid, rows, quasi_static(states), force_scales)
@@ -318,6 +349,11 @@ def _run(
     flexible, solver, initial_state, split, load, hold = o.flexible, o.solver, o.initial_state, o.split, o.load, o.hold
     frame, geometric, centrifugal, mode_cutoff = o.frame, o.geometric, o.centrifugal, o.mode_cutoff
     solver_options = o.solver_options()
+    damping = mechanism.damping.overridden_by(o)
+    solver_options["damping_ratio"] = damping.modal_ratio
+    if solver != "modal" and (damping.rayleigh or any(damping.cylinder_damping(c.name) > 0 for c in mechanism.cylinders)):
+        raise ModelError(f"KED {solver} solver: Rayleigh damping and cylinder dashpots need the modal solver "
+                         "(solver = 'modal'); this solver takes a modal damping ratio only")
     if n_modes is not None:
         solver_options["n_modes"] = int(n_modes)
     else:
@@ -364,12 +400,15 @@ def _run(
     # grid, the rigid motion's dense output gives the instant), loads are taken at the boundaries
     mid_t = 0.5 * (seg_t[:-1] + seg_t[1:]) if hold == "midpoint" else seg_t[:-1].copy()
     every_t = np.unique(np.concatenate([seg_t, mid_t]))
-    known = cache["instants"].setdefault((flex_key, frame, geometric, centrifugal), {})
+    dashpots = np.array([damping.cylinder_damping(c.name) for c in structure.cyl_flex])
+    dashpots_on = bool(np.any(dashpots > 0))
+    known = cache["instants"].setdefault((flex_key, frame, geometric, centrifugal, tuple(dashpots) if dashpots_on else ()), {})
     todo_t = np.array([t for t in every_t if float(t) not in known])
     with single_blas_thread(structure.n_dof <= 1000):
         if len(todo_t):
             motion, rows = _motion_at(rigid, todo_t)
-            fresh = prepared_states(structure, motion, rows, frame=frame, geometric=geometric, centrifugal=centrifugal)
+            fresh = prepared_states(structure, motion, rows, frame=frame, geometric=geometric, centrifugal=centrifugal,
+                                    cylinder_damping=dashpots if dashpots_on else None)
             known.update({float(t): {"state": fresh[i]} for i, t in enumerate(todo_t)})
 
         def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
@@ -384,8 +423,7 @@ def _run(
         # matrices are held, at both ends of a jump interval, at the boundaries of a damped split
         # (its residual load) and everywhere where the modes kept are chosen (`mode_cutoff`)
         fill(seg_t, "static")
-        zeta_opt = solver_options.get("damping_ratio", 0.0)
-        damped = bool(np.any(np.atleast_1d(np.asarray(zeta_opt, dtype=float)) > 0))
+        damped = damping.modal_ratio > 0 or damping.rayleigh or dashpots_on
         choose_modes = (solver == "modal" and "n_modes" not in solver_options and mode_cutoff is not None
                         and not broadband_start(rigid, jumps, initial_state))
         jump_ends = np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1))
@@ -397,6 +435,19 @@ def _run(
     held_states = [known[float(t)]["state"] for t in mid_t]
     held_modes = [known[float(t)].get("modes") for t in mid_t]
     modes = [known[float(t)].get("modes") for t in seg_t]
+    # per-mode damping ratios of every structure with modes (`flexdyn.model.damping`): the modal
+    # ratio and Rayleigh exactly, the dashpots by their diagonal modal projection
+    ratios_of: dict[float, FloatArray] = {}
+    coupling = 0.0
+    if damped and solver == "modal":
+        for t in np.unique(np.concatenate([seg_t, mid_t])):
+            entry = known[float(t)]
+            if entry.get("modes") is not None:
+                zeta_t, c_t = mode_damping_ratios(damping, entry["state"], entry["modes"])
+                ratios_of[float(t)] = zeta_t
+                coupling = max(coupling, c_t)
+    held_zeta = [ratios_of.get(float(t)) for t in mid_t]
+    zetas = [ratios_of.get(float(t)) for t in seg_t]
     modes_all = [known[float(t)].get("modes") for t in every_t]
     if bar is not None:
         bar.update(len(idx))
@@ -442,8 +493,6 @@ def _run(
     if solver == "newmark":
         opts.setdefault("n_frequencies", min(o.n_frequencies, states[0].T.shape[1]))
     last_options: dict[str, Any] = {}
-    zeta_arr = np.atleast_1d(np.asarray(zeta_opt, dtype=float))
-    zeta: FloatArray | None = zeta_arr if np.any(zeta_arr > 0) else None
     jump_times: list[float] = []
     for p0, p1, kind in pieces:
         sl = slice(int(idx[p0]), int(idx[p1]) + 1)
@@ -457,8 +506,10 @@ def _run(
             seq = SegmentSequence(
                 times=np.array([times_p[0], t_jump, times_p[1]]),
                 segments=[
-                    SegmentMatrices(M=states[p0].M, K=states[p0].K, P=states[p0].P, T=states[p0].T, modes=modes[p0]),
-                    SegmentMatrices(M=states[p1].M, K=states[p1].K, P=states[p1].P, T=states[p1].T, modes=modes[p1]),
+                    SegmentMatrices(M=states[p0].M, K=states[p0].K, P=states[p0].P, T=states[p0].T, modes=modes[p0],
+                                    damping=zetas[p0]),
+                    SegmentMatrices(M=states[p1].M, K=states[p1].K, P=states[p1].P, T=states[p1].T, modes=modes[p1],
+                                    damping=zetas[p1]),
                 ],
             )
             response = integrate(seq, seq.times, z_now, v_now, solver=solver, t_eval=out_t, load="constant", **opts)
@@ -481,21 +532,21 @@ def _run(
             # matrices then act on the small remainder w only; its load -M z_s'' (- C z_s')
             spline = CubicSpline(times_p, z_qs[p0 : p1 + 1], axis=0)
 
-            def residual(st: StructureState, mode: tuple[FloatArray, FloatArray], t_at: FloatArray) -> FloatArray:
+            def residual(st: StructureState, mode: tuple[FloatArray, FloatArray] | None, z_j: FloatArray | None,
+                         t_at: FloatArray) -> FloatArray:
                 load_w = -(st.M @ spline(t_at, 2))
-                if zeta is not None:  # modal damping acts on the whole velocity
+                if mode is not None and z_j is not None:  # the modal damping acts on the whole velocity
                     omega_j, phi_j = mode
                     mphi = st.M @ phi_j
-                    z_j = np.zeros_like(omega_j)
-                    if len(zeta) == 1:
-                        z_j[:] = zeta[0]
-                    else:  # per kept mode; dropped modes undamped, as in the modal solver
-                        z_j[: len(zeta)] = zeta[: len(z_j)]
                     load_w = load_w - mphi @ (2.0 * z_j * omega_j * (mphi.T @ spline(t_at, 1)))
+                elif damping.modal_ratio > 0:  # the newmark solver: the modal ratio on every mode
+                    omega_j, phi_j = mode if mode is not None else natural_modes([st])[0]
+                    mphi = st.M @ phi_j
+                    load_w = load_w - mphi @ (2.0 * damping.modal_ratio * omega_j * (mphi.T @ spline(t_at, 1)))
                 return np.asarray(load_w)
 
-            b_loads = [residual(states[j], modes[j], seg_t[j]) for j in range(p0, p1 + 1)]
-            h_loads = [residual(st, held_modes[j], held_t[i]) for i, (j, st) in enumerate(zip(range(p0, p1), held))]
+            b_loads = [residual(states[j], modes[j], zetas[j], seg_t[j]) for j in range(p0, p1 + 1)]
+            h_loads = [residual(st, held_modes[j], held_zeta[j], held_t[i]) for i, (j, st) in enumerate(zip(range(p0, p1), held))]
             base_z, base_v, base_a = spline(out_t), spline(out_t, 1), spline(out_t, 2)
             w0, wv0 = z_now - spline(times_p[0]), v_now - spline(times_p[0], 1)
         else:
@@ -506,11 +557,12 @@ def _run(
             base_a = np.zeros_like(base_z)
             w0, wv0 = z_now, v_now
         b_mats = [
-            SegmentMatrices(M=states[j].M, K=states[j].K, P=b_loads[i], T=states[j].T, modes=modes[j], label=states[j].label)
+            SegmentMatrices(M=states[j].M, K=states[j].K, P=b_loads[i], T=states[j].T, modes=modes[j], damping=zetas[j],
+                            label=states[j].label)
             for i, j in enumerate(range(p0, p1 + 1))
         ]
         h_mats = [
-            SegmentMatrices(M=st.M, K=st.K, P=h_loads[i], T=st.T, modes=held_modes[j], label=st.label)
+            SegmentMatrices(M=st.M, K=st.K, P=h_loads[i], T=st.T, modes=held_modes[j], damping=held_zeta[j], label=st.label)
             for i, (j, st) in enumerate(zip(range(p0, p1), held))
         ]
         callback = None
@@ -574,6 +626,10 @@ def _run(
             "segments_capped_by_grid": capped,
             "n_modes_kept": int(omega.shape[1]),
             "n_frequencies": o.n_frequencies,
+            "damping": {"modal_ratio": damping.modal_ratio, "rayleigh_alpha_per_s": damping.rayleigh_alpha,
+                        "rayleigh_beta_s": damping.rayleigh_beta,
+                        "cylinder_N_s_per_m": {c.name: damping.cylinder_damping(c.name) for c in structure.cyl_flex}},
+            "cylinder_damping_coupling": coupling,
             **energy,
             "energy_growth_ratio": growth,
             "energy_switch_ratio": energy["energy_switch_gain_J"] / energy["energy_load_work_J"] if energy["energy_load_work_J"] > 0 else 0.0,

@@ -85,6 +85,9 @@ class StructureState:
         External point forces alone, (n_dof,) N.
     cylinder_stiffness
         Axial stiffness of each flexible cylinder, N/m, (n_flexible_cylinders,).
+    C
+        Damping matrix of the flexible cylinders' dashpots ``sum c b b^T`` (N s/m), (n_dof,
+        n_dof), or None without dashpots (`flexdyn.model.damping`).
     """
 
     M: FloatArray
@@ -95,6 +98,7 @@ class StructureState:
     cylinder_stiffness: FloatArray
     P_external: FloatArray
     label: str = ""
+    C: FloatArray | None = None
 
 
 @dataclass(slots=True, kw_only=True)
@@ -171,6 +175,7 @@ class InstantaneousStructure:
         *,
         force_scales: FloatArray | None = None,
         cylinder_stiffness: FloatArray | None = None,
+        cylinder_damping: FloatArray | None = None,
     ) -> list[StructureState]:
         """Assemble M, K, T and the loads at many rigid states ``(Q, Qd, Qdd)`` at once, vectorised
         over time: the one assembly of the frozen structure (`state` is a batch of one).
@@ -178,7 +183,8 @@ class InstantaneousStructure:
         ``Q, Qd, Qdd``: (n_s, 3 n_bodies); ``times`` (n_s,) s; ``force_scales`` (n_s, n_forces)
         scales the external forces (their signals at each time); ``cylinder_stiffness``
         (n_s, n_flexible_cylinders) N/m, if given, replaces the evaluation of each flexible
-        cylinder's stiffness at its current length (`cylinder_stiffness_along`)."""
+        cylinder's stiffness at its current length (`cylinder_stiffness_along`);
+        ``cylinder_damping`` (n_flexible_cylinders,) N s/m, if given, the dashpots of ``C``."""
         n = self.n_dof
         ns = len(Q)
         g = self.gravity
@@ -270,9 +276,19 @@ class InstantaneousStructure:
             else:
                 for i, cyl in enumerate(self.cyl_flex):
                     k_cyl[:, i] = cyl.stiffness(length[:, i])
-            blocks = k_cyl[:, :, None, None] * np.einsum("ski,skj->skij", B, B)
+            BB = np.einsum("ski,skj->skij", B, B)
+            blocks = k_cyl[:, :, None, None] * BB
             flat, valid = block_index(hosts, n)
             scatter_add(Kf, flat[valid], blocks.reshape(ns, -1)[:, valid.ravel()])
+            if cylinder_damping is not None:
+                C = np.zeros((ns, n * n))
+                c_cyl = np.asarray(cylinder_damping, dtype=float).reshape(1, len(self.cyl_flex), 1, 1)
+                scatter_add(C, flat[valid], (c_cyl * BB).reshape(ns, -1)[:, valid.ravel()])
+                C_all: FloatArray | None = C.reshape(ns, n, n)
+            else:
+                C_all = None
+        else:
+            C_all = None
         # constraints and their null spaces
         C = constraint_rows(self, pos, G, a.host, n)
         Ts = null_space_bases(C, n, times, self.mechanism.name)
@@ -280,7 +296,8 @@ class InstantaneousStructure:
         K = 0.5 * (K + np.transpose(K, (0, 2, 1)))
         return [
             StructureState(
-                M=M[i], K=K[i], T=Ts[i], P=P[i], P_gravity=Pg[i], P_external=Pe[i], cylinder_stiffness=k_cyl[i], label=f"t = {float(times[i]):.6g} s"
+                M=M[i], K=K[i], T=Ts[i], P=P[i], P_gravity=Pg[i], P_external=Pe[i], cylinder_stiffness=k_cyl[i],
+                label=f"t = {float(times[i]):.6g} s", C=None if C_all is None else C_all[i],
             )
             for i in range(ns)
         ]

@@ -78,6 +78,9 @@ class SegmentMatrices:
         own eigen-solution (a caller that has many segments can solve them in one batch).
     label
         Optional description, used in error messages (e.g. ``"t = 1.2 s"``).
+    damping
+        Optional damping ratio of each of ``modes`` (n_red,), 1: the modal solver then takes
+        these instead of its ``damping_ratio`` (Rayleigh and dashpots, `flexdyn.model.damping`).
 
     Notes
     -----
@@ -92,6 +95,7 @@ class SegmentMatrices:
     T: Matrix | None = None
     modes: tuple[FloatArray, FloatArray] | None = None
     label: str = ""
+    damping: FloatArray | None = None
 
     def __post_init__(self) -> None:
         owner = f"KED segment {self.label!r}" if self.label else "KED segment"

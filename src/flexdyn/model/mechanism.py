@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from flexdyn.model.damping import NO_DAMPING, Damping
 from flexdyn.errors import ModelError
 from flexdyn.model.hydraulics import HydraulicCylinder
 from flexdyn.model.material import Material
@@ -481,9 +482,12 @@ class Mechanism:
     forces: tuple[PointForce, ...] = ()
     cases: Mapping[str, LoadCase] = field(default_factory=dict)
     description: str = ""
+    damping: Damping = NO_DAMPING
 
     def __post_init__(self) -> None:
         problems = validate_topology(self)
+        problems += [f"damping: cylinders.{n}: no cylinder '{n}'" for n in self.damping.cylinders
+                     if not any(c.name == n for c in self.cylinders)]
         if problems:
             raise ModelError(problems)
 

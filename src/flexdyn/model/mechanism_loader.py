@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from flexdyn.errors import ModelError, ProblemCollector
+from flexdyn.model.damping import NO_DAMPING, Damping
 from flexdyn.model.fields import TableReader, check_names, describe, load_toml, suggest
 from flexdyn.model.hydraulics import parse_cylinder
 from flexdyn.model.library import parse_materials, parse_sections
@@ -192,6 +193,7 @@ class _Loader:
         payloads = self.read_payloads(root.raw("payloads"))
         forces = self.read_forces(root.raw("forces"))
         cases = self.read_cases(root.raw("cases"), gravity)
+        damping = self.read_damping(root.raw("damping"))
         root.unknown_keys()
         # bodies, joints, cylinders and loads share the namespaces of drives, results and plots;
         # points and signals have their own (a pin is often named after its point)
@@ -226,6 +228,7 @@ class _Loader:
                 forces=tuple(forces),
                 cases=cases,
                 description=description,
+                damping=damping,
             )
         except ModelError as exc:
             self.c.extend(exc)
@@ -495,6 +498,35 @@ class _Loader:
             except ModelError as exc:
                 self.c.extend(exc)
         return out
+
+    def read_damping(self, value: Any) -> Damping:
+        """The ``[damping]`` table (`flexdyn.model.damping`): ``modal_ratio`` (1),
+        ``rayleigh_alpha`` (1/s), ``rayleigh_beta`` (s), ``cylinder`` (N s/m, every flexible
+        cylinder) and ``cylinders = { name = "... N s/m" }``."""
+        if value is None:
+            return NO_DAMPING
+        r = TableReader(value, "damping", self.c)
+        before = len(self.c.problems)
+        ratio = r.quantity("modal_ratio", "dimensionless", default=0.0, nonnegative=True)
+        alpha = self.bounded(r, "rayleigh_alpha", "per_time", default=0.0, nonnegative=True)
+        beta = self.bounded(r, "rayleigh_beta", "time", default=0.0, nonnegative=True)
+        cyl = self.bounded(r, "cylinder", "damping", default=0.0, nonnegative=True)
+        per: dict[str, float] = {}
+        raw = r.raw("cylinders")
+        if raw is not None:
+            if not isinstance(raw, Mapping):
+                r.problem("cylinders", "must be a table { cylinder_name = \"... N s/m\" }")
+            else:
+                sub = TableReader(raw, "damping.cylinders", self.c)
+                per = {str(k): self.bounded(sub, str(k), "damping", nonnegative=True) for k in raw}
+        r.unknown_keys()
+        if len(self.c.problems) > before:
+            return NO_DAMPING
+        try:
+            return Damping(modal_ratio=ratio, rayleigh_alpha=alpha, rayleigh_beta=beta, cylinder=cyl, cylinders=per)
+        except ModelError as exc:
+            self.c.extend(exc)
+            return NO_DAMPING
 
     def read_payloads(self, value: Any) -> list[Payload]:
         out: list[Payload] = []

@@ -141,14 +141,16 @@ def _remember_last(stiffness: Callable[[float], float]) -> Callable[[float], flo
     return remembered
 
 
-def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all", rayleigh_beta: float = 0.0,
-            cylinder_damping: float = 0.0) -> tuple[Any, Any, FloatArray]:
+def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all", damping: Any = None
+            ) -> tuple[Any, Any, FloatArray]:
     """``(FlexibleSystem, System2D, v0)`` for ``mechanism`` in ``case`` at its start time.
 
     ``flexible`` chooses the flexible parts as in KED (`flexdyn.ked.structure.resolve_flexible`):
     ``"all"``, ``"links"`` (cylinders rigid), ``"cylinders"`` (beam members rigid) or names.
     ``rayleigh_beta`` (s) is the stiffness-proportional damping of the beams and oil columns,
-    ``cylinder_damping`` (N s/m) an extra viscous damping of every flexible cylinder.
+    ``damping`` (`flexdyn.model.damping.Damping`, default the mechanism's): Rayleigh ``alpha``,
+    ``beta`` on the beams (``beta`` on the oil columns too) and each flexible cylinder's dashpot;
+    its modal ratio is applied by `run` (it needs the first mode).
     """
     from flexdyn.kinematics.planar import point_trajectory, solve_kinematics
     from flexdyn.model.mechanism import BeamMember
@@ -161,6 +163,7 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
     from flexdyn.nonlinear.system2d import System2D
 
     pc = ProblemCollector(source=mechanism.name)
+    spec = mechanism.damping if damping is None else damping
     flex_members, flex_cylinders = flexible_parts(mechanism, flexible)
     t0 = case.t_start
     kin = solve_kinematics(mechanism, case.name, times=np.array([t0]))
@@ -254,7 +257,8 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
             pass  # the missing anchor is reported above; building the element would hide it
         elif c.name in flex_cylinders:
             springs.append(CompliantCylinder(name=c.name, b=b, a=a, ground_point=gp, length=length,
-                                             stiffness=_remember_last(c.stiffness), damping=cylinder_damping))
+                                             stiffness=_remember_last(c.stiffness),
+                                             damping=spec.cylinder_damping(c.name)))
         else:
             distances.append(DistanceConstraint(name=c.name, b=b, a=a, ground_point=gp, length=length))
         if c.base_body is not None:
@@ -301,7 +305,8 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
     model = FlexibleSystem(
         name=mechanism.name, dim=2, beams=tuple(beams), bodies=tuple(bodies), point_masses=tuple(masses),
         joints=tuple(joints), loads=tuple(loads), outputs=tuple(outputs), distances=tuple(distances),
-        sliders=tuple(sliders), cylinders=tuple(springs), rayleigh_beta=rayleigh_beta,
+        sliders=tuple(sliders), cylinders=tuple(springs), rayleigh_beta=spec.rayleigh_beta,
+        rayleigh_alpha=spec.rayleigh_alpha,
         gravity=(float(case.gravity[0]), float(case.gravity[1])),
     )
     system = System2D(model)
@@ -351,12 +356,13 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
     rho = opts.rho()
     start = opts.start(("static", "undeformed", "quasi-static"), "static", "planar mechanisms")
     flexible = opts.flexible
-    zeta = opts.damping_ratio
+    damping = mechanism.damping.overridden_by(opts)  # the file's [damping], parts replaced by options
+    zeta = damping.modal_ratio
     flex_members, flex_cylinders = flexible_parts(mechanism, flexible)
-    model, system, _ = convert(mechanism, case, flexible=flexible)
+    model, system, _ = convert(mechanism, case, flexible=flexible, damping=damping)
     if start != "undeformed":
         quasi_static_start(system, case.t_start, inertia=start == "quasi-static")
-    beta = 0.0
+    beta = damping.rayleigh_beta
     try:
         omega1: float | None = lowest_frequency(system, case.t_start)
     except (ModelError, np.linalg.LinAlgError):
@@ -367,7 +373,7 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
         # KED damps every mode by zeta; the nonlinear beams and oil columns take stiffness-
         # proportional damping beta = 2 zeta / omega_1, exact for the first mode at the start
         # (which carries the deviation) and heavier for the higher modes (zeta omega / omega_1)
-        beta = 2.0 * zeta / omega1
+        beta += 2.0 * zeta / omega1
         model = dataclasses.replace(model, rayleigh_beta=beta)
         system.model = model  # System2D reads the damping from its model at every evaluation
     traj = simulate_problem(system, t0=case.t_start, t_end=case.t_end, dt=case.dt / substeps, rho_inf=rho,
@@ -435,7 +441,8 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
     meta.update({"case": case.name, "end_effector": case.end_effector, "substeps": substeps, "rho_inf": rho,
                  "dt_s": case.dt / substeps,
                  "flexible_members": list(flex_members), "flexible_cylinders": list(flex_cylinders), "initial_state": start, "damping_ratio": zeta,
-                 "rayleigh_beta_s": beta,
+                 "rayleigh_beta_s": beta, "rayleigh_alpha_per_s": damping.rayleigh_alpha,
+                 "cylinder_damping_N_s_per_m": {c: damping.cylinder_damping(c) for c in flex_cylinders},
                  "frequency_1_hz_start": None if omega1 is None else omega1 / (2 * math.pi),
                  "note": "links geometrically exact beams; flexible cylinders oil springs in series with the "
                          "prescribed piston motion, the others rigid distance constraints"})

@@ -53,9 +53,11 @@ class NonlinearOptions:
     flexible
         Planar mechanisms: flexible parts as in KED (``"all"``, ``"cylinders"``, ``"links"`` or
         names); the others are rigid.
-    damping_ratio
-        Planar mechanisms: damping ratio of the first mode at the start, 1, in [0, 1)
-        (stiffness-proportional damping, as KED's modal damping for that mode).
+    damping_ratio, rayleigh_alpha, rayleigh_beta, cylinder_damping
+        Planar mechanisms: the damping of `flexdyn.model.damping`, as KED reads it: modal ratio
+        (1, in [0, 1); applied as stiffness-proportional damping matched at the first mode at
+        the start), Rayleigh ``alpha`` (1/s) and ``beta`` (s), a dashpot on every flexible
+        cylinder (N s/m). None: the mechanism file's ``[damping]`` (else none).
     newton_tol
         Newton stops when every DOF increment is below ``newton_tol`` times its scale (the
         longest beam for translations, 1 rad for rotations).
@@ -81,7 +83,10 @@ class NonlinearOptions:
     initial_state: str | None = None
     state_file: str | None = None
     flexible: str | tuple[str, ...] = "all"
-    damping_ratio: float = 0.0
+    damping_ratio: float | None = None
+    rayleigh_alpha: float | None = None
+    rayleigh_beta: float | None = None
+    cylinder_damping: float | None = None
     newton_tol: float = 1e-8
     lambda_tol: float | None = None
     max_iterations: int | None = None
@@ -98,8 +103,11 @@ class NonlinearOptions:
             raise ModelError(f"nonlinear: give initial_state ({self.initial_state!r}) or state_file "
                              f"({self.state_file!r}), not both")
         check_flexible("nonlinear", self)
-        check_number("nonlinear", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0)
-        if self.damping_ratio >= 1.0:
+        check_number("nonlinear", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0, optional=True)
+        check_number("nonlinear", "rayleigh_alpha", self.rayleigh_alpha, "1/s", minimum=0.0, optional=True)
+        check_number("nonlinear", "rayleigh_beta", self.rayleigh_beta, "s", minimum=0.0, optional=True)
+        check_number("nonlinear", "cylinder_damping", self.cylinder_damping, "N s/m", minimum=0.0, optional=True)
+        if self.damping_ratio is not None and self.damping_ratio >= 1.0:
             raise ModelError(f"nonlinear: option damping_ratio = {self.damping_ratio!r} must lie in [0, 1) "
                              "(under-critical)")
         check_number("nonlinear", "newton_tol", self.newton_tol, "(relative)", minimum=0.0, strict_minimum=True)
