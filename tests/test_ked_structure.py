@@ -385,3 +385,36 @@ def test_damping_table_is_read_by_both_methods_and_options_replace_it() -> None:
     bad = dict(data, damping={"modal_ratio": 1.5, "cylinders": {"nope": "1 N s/m"}})
     with pytest.raises(ModelError, match="modal_ratio"):
         mechanism_from_dict(bad)
+
+
+def test_state_file_from_the_case_table_and_the_cli(tmp_path) -> None:
+    """A case's ``state_file`` (relative to the model file) starts KED from it; a state that
+    pulls a pin apart is refused naming the part; ``flexdyn run --method ked --state-file``."""
+    import dataclasses
+    import shutil
+
+    from flexdyn.cli.main import main
+    from flexdyn.ked.given_state import mesh_parts, write_ked_state
+    from flexdyn.ked.simulate import run_ked_checked
+
+    model = tmp_path / "boom.toml"
+    shutil.copy(EXAMPLES / "hydraulic_boom.toml", model)
+    text = model.read_text().replace('locked = ["lift"]', 'locked = ["lift"]\nstate_file = "start.csv"')
+    model.write_text(text)
+    mech = load_mechanism(model)
+    assert mech.case("holding").state_file == str(tmp_path / "start.csv")
+    opts = KedOptions(flexible="all", check="off")
+    base = run_ked_checked(mech, "lifting", opts)
+    z0 = 2.0 * base.z_static[0]
+    write_ked_state(tmp_path / "start.csv", base.structure, z0, np.zeros_like(z0))
+    r = run_ked_checked(mech, "holding", opts)
+    assert r.options["state_file"] == str(tmp_path / "start.csv")
+    assert np.allclose(r.z[0], z0, rtol=0, atol=1e-12 * np.abs(z0).max())
+    bad = z0.copy()
+    bad[mesh_parts(base.structure)["arm"][0]] += 1e-3  # the arm's node at the ground pin O moves
+    write_ked_state(tmp_path / "bad.csv", base.structure, bad, np.zeros_like(bad))
+    with pytest.raises(ModelError, match="do not satisfy the joints"):
+        run_ked_checked(mech, "holding", dataclasses.replace(opts, state_file=str(tmp_path / "bad.csv")))
+    out = tmp_path / "out"
+    assert main(["run", str(model), "--case", "holding", "--method", "ked", "--state-file", str(tmp_path / "start.csv"),
+                 "--out", str(out), "--no-plots", "--quiet"]) == 0

@@ -95,8 +95,8 @@ def add_method_arguments(p: Any) -> None:
                          "mechanisms quasi-static (equilibrium including the inertia forces of the rigid motion at "
                          "the start); serial arms and [system] files default to the file's start, else undeformed")
     nl.add_argument("--state-file", default=None, metavar="FILE.csv",
-                    help="planar [system] files: start from the nodal displacements and velocities in FILE.csv "
-                         "(docs/model-format.md, initial state file)")
+                    help="planar [system] files (nonlinear) and mechanisms (ked, nonlinear): start from the nodal "
+                         "displacements and velocities in FILE.csv (docs/model-format.md, initial state file)")
 
 
 def method_keywords(args: argparse.Namespace, kind: str) -> dict[str, Any]:
@@ -110,7 +110,7 @@ def method_keywords(args: argparse.Namespace, kind: str) -> dict[str, Any]:
                  "check": args.check, "frame": args.frame,
                  "geometric": False if args.no_geometric_stiffness else None,
                  "rayleigh_alpha": args.rayleigh_alpha, "rayleigh_beta": args.rayleigh_beta,
-                 "cylinder_damping": args.cylinder_damping}
+                 "cylinder_damping": args.cylinder_damping, "state_file": args.state_file}
         if args.mode_cutoff is not None:  # 0 keeps every mode (None in KedOptions)
             given["mode_cutoff"] = None if args.mode_cutoff == 0 else args.mode_cutoff
     elif args.method == "nonlinear":

@@ -4,6 +4,7 @@ validated when made."""
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -74,6 +75,9 @@ class KedOptions:
     fields
         Recover the section forces: the ``stress_vm_max`` signals and the mesh fields
         (``result.fields``, for ``--vtk``/``--animate``).
+    state_file
+        Start from the elastic state and velocity in this CSV (`flexdyn.ked.given_state`;
+        docs/model-format.md) instead of ``initial_state``; None: the case's ``state_file``, if any.
     """
 
     flexible: str | tuple[str, ...] = "all"
@@ -100,6 +104,7 @@ class KedOptions:
     check: Literal["auto", "error", "warn", "off"] = "auto"
     reactions: bool = True
     fields: bool = True
+    state_file: str | None = None
 
     def __post_init__(self) -> None:
         check_flexible("ked", self)
@@ -127,6 +132,8 @@ class KedOptions:
 
         check_choice("ked", "frame", self.frame, ("co-rotated", "global"))
         check_choice("ked", "check", self.check, ("auto", "error", "warn", "off"))
+        if self.state_file is not None and not isinstance(self.state_file, (str, os.PathLike)):
+            raise ModelError(f"ked: option state_file = {self.state_file!r} must be a path")
         for flag in ("geometric", "centrifugal", "reactions", "fields"):
             if not isinstance(getattr(self, flag), bool):
                 raise ModelError(f"ked: option {flag} = {getattr(self, flag)!r} must be true or false")

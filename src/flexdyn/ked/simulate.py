@@ -59,7 +59,8 @@ from scipy.interpolate import CubicSpline
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
-from flexdyn.ked.corotation import rotate_states, to_global
+from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles
+from flexdyn.ked.given_state import read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
@@ -350,6 +351,7 @@ def _run(
     frame, geometric, centrifugal, mode_cutoff = o.frame, o.geometric, o.centrifugal, o.mode_cutoff
     solver_options = o.solver_options()
     damping = mechanism.damping.overridden_by(o)
+    state_file = o.state_file if o.state_file is not None else case_obj.state_file
     solver_options["damping_ratio"] = damping.modal_ratio
     if solver != "modal" and (damping.rayleigh or any(damping.cylinder_damping(c.name) > 0 for c in mechanism.cylinders)):
         raise ModelError(f"KED {solver} solver: Rayleigh damping and cylinder dashpots need the modal solver "
@@ -425,7 +427,7 @@ def _run(
         fill(seg_t, "static")
         damped = damping.modal_ratio > 0 or damping.rayleigh or dashpots_on
         choose_modes = (solver == "modal" and "n_modes" not in solver_options and mode_cutoff is not None
-                        and not broadband_start(rigid, jumps, initial_state))
+                        and not broadband_start(rigid, jumps, "undeformed" if state_file is not None else initial_state))
         jump_ends = np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1))
         if solver == "modal":
             fill(mid_t, "modes")
@@ -474,7 +476,14 @@ def _run(
     z_static = np.zeros_like(z)
     omegas: list[FloatArray] = []
     steps = eig = fac = 0
-    if initial_state == "static":
+    if state_file is not None:  # a given elastic state (flexdyn.ked.given_state)
+        angles0 = triple_angles(structure, rigid.q[:1])
+
+        def to_frame(x: FloatArray) -> FloatArray:
+            return rotate_triples(x[None], angles0, inverse=True)[0] if frame == "co-rotated" else x
+
+        z_now, v_now = read_ked_state(state_file, structure, states[0].T, to_frame)
+    elif initial_state == "static":
         # at rest under gravity and the external loads: the inertial loads of the motion are
         # not yet there (a drive that starts with an acceleration step then rings, as it would)
         z_now, v_now = z_rest[0].copy(), np.zeros(n)
@@ -614,7 +623,8 @@ def _run(
         options={
             "flexible": list(structure.flexible_members + structure.flexible_cylinders),
             "solver": solver,
-            "initial_state": initial_state,
+            "initial_state": initial_state if state_file is None else "state_file",
+            "state_file": None if state_file is None else str(state_file),
             "n_segments": len(idx) - 1,
             "split": split,
             "load": load,

@@ -411,6 +411,10 @@ class LoadCase:
     loads
         Names of the payloads and forces that act in this case; empty: all of them act
         (`Mechanism.acting_loads`).
+    state_file
+        A given initial elastic state and velocity (CSV, docs/model-format.md), absolute or
+        relative to the working directory (the loader resolves the file's key against the model
+        file); KED and the nonlinear method start from it.
     """
 
     name: str
@@ -422,6 +426,7 @@ class LoadCase:
     end_effector: str
     gravity: Vec2 = (0.0, -9.81)
     loads: tuple[str, ...] = ()
+    state_file: str | None = None
 
     def __post_init__(self) -> None:
         problems = []

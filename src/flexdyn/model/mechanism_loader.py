@@ -574,6 +574,9 @@ class _Loader:
             locked = r.names("locked", required=False)
             loads = r.names("loads", required=False)
             g = r.vector("gravity", "acceleration", (2,), required=False)
+            state_file = r.string("state_file") if r.has("state_file") else None
+            if state_file is not None and self.c.source and not Path(state_file).is_absolute():
+                state_file = str(Path(self.c.source).resolve().parent / state_file)  # relative to the model file
             drivers: dict[str, Signal] = {}
             drive = r.raw("drive")
             if drive is None:
@@ -613,6 +616,7 @@ class _Loader:
                     end_effector=end_effector,
                     gravity=(g[0], g[1]) if g is not None else gravity,
                     loads=tuple(loads),
+                    state_file=state_file,
                 )
             except ModelError as exc:
                 self.c.extend(exc)

@@ -56,16 +56,21 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
         Naming the file, the line, the column, the value and the rule broken (all problems
         together).
     """
-    p = Path(path)
-    src = str(p)
     if model.dim != 2:
         raise ModelError(f"initial state file: model '{model.name}' is {model.dim}D; state files are read for "
-                         "planar (dim = 2) models only", src)
+                         "planar (dim = 2) models only", str(path))
+    return read_part_states(path, part_node_counts(model), model.name)
+
+
+def read_part_states(path: str | os.PathLike[str], counts: dict[str, int], model_name: str) -> dict[str, PartState]:
+    """`read_state_csv` for any mesh: ``counts`` maps each part to its number of nodes (KED's
+    mechanism mesh, `flexdyn.ked.given_state`, as well as a `FlexibleSystem`'s)."""
+    p = Path(path)
+    src = str(p)
     if not p.is_file():
         raise ModelError("initial state file: not found, or not a regular file", src)
     if p.stat().st_size > _MAX_BYTES:
         raise ModelError(f"initial state file: {p.stat().st_size} bytes exceeds the limit {_MAX_BYTES}", src)
-    counts = part_node_counts(model)
     pc = ProblemCollector(src)
     seen: dict[tuple[str, int], int] = {}
     data = {name: (np.zeros((n, 3)), np.zeros((n, 3))) for name, n in counts.items()}
@@ -85,7 +90,7 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
             continue
         part, node_text = row[0].strip(), row[1].strip()
         if part not in counts:
-            pc.add(f"line {line_no}, column part: {part!r} is no beam or rigid body of model '{model.name}' "
+            pc.add(f"line {line_no}, column part: {part!r} is no beam or rigid body of model '{model_name}' "
                    f"(known: {', '.join(sorted(counts))})")
             continue
         try:
@@ -139,4 +144,4 @@ def write_state_csv(path: str | os.PathLike[str], states: dict[str, PartState]) 
     return atomic_write_text(path, buffer.getvalue())
 
 
-__all__ = ["STATE_COLUMNS_2D", "PartState", "part_node_counts", "read_state_csv", "write_state_csv"]
+__all__ = ["STATE_COLUMNS_2D", "PartState", "part_node_counts", "read_part_states", "read_state_csv", "write_state_csv"]

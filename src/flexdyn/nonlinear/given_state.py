@@ -41,9 +41,9 @@ def reference_configuration(system: Any) -> FloatArray:
     return np.asarray(System2D(system.model).initial_state()[0], dtype=float)
 
 
-def apply_state_file(system: Any, path: str | os.PathLike[str]) -> None:
+def apply_state_file(system: Any, path: str | os.PathLike[str], t: float = 0.0) -> None:
     """Make the file's state the start of ``system`` (a `System2D`): sets its start configuration
-    and ``initial_velocity``.
+    and ``initial_velocity`` (the joints' closure is checked at time ``t``, the run's start).
 
     Raises
     ------
@@ -71,7 +71,7 @@ def apply_state_file(system: Any, path: str | os.PathLike[str]) -> None:
                    f"DOF; a support holds it at 0 (tolerance {SUPPORT_TOL:g} of its scale)")
     pc.raise_if_any()
     if system.n_con:
-        g = system.constraint_values(q, 0.0)
+        g = system.constraint_values(q, t)
         scale = float(np.max(system.dof_scale))
         worst = int(np.argmax(np.abs(g)))
         if abs(g[worst]) > CLOSURE_TOL * scale:

@@ -335,6 +335,33 @@ def spring_force_history(system: Any, traj: Any) -> FloatArray:
     return np.array([system.spring_forces(q, v, float(t))[3] for q, v, t in zip(traj.q, traj.v, traj.time)])
 
 
+def apply_mechanism_state(system: Any, path: str, t_start: float) -> None:
+    """Start ``system`` (a converted mechanism, `convert`) from a state file on its mesh (the
+    converted model's beams and bodies, `flexdyn.nonlinear.given_state`): displacements from the
+    rigid pose at the start, velocities relative to the rigid motion (added to it)."""
+    from flexdyn.nonlinear.given_state import apply_state_file
+
+    rigid_velocity = np.asarray(system.initial_velocity, dtype=float).copy()
+    apply_state_file(system, path, t_start)
+    system.initial_velocity = rigid_velocity + np.asarray(system.initial_velocity, dtype=float)
+
+
+def write_mechanism_state(path: str, mechanism: Any, case: Any, result: SimulationResult, *,
+                          flexible: str | Sequence[str] = "all") -> Any:
+    """Write the last instant of a nonlinear mechanism run (``result.meta["final_state"]``) as a
+    state file that a case starting at that time reads: displacements from the rigid pose there,
+    velocities relative to the rigid motion there (the converted model at the end time)."""
+    from flexdyn.model.state_file import write_state_csv
+    from flexdyn.nonlinear.given_state import part_states
+
+    t_end = float(result.time[-1])
+    at_end = dataclasses.replace(case, t_start=t_end, t_end=t_end + case.dt, state_file=None)
+    _, system_end, _ = convert(mechanism, at_end, flexible=flexible)
+    q, v = (np.asarray(a, dtype=float) for a in result.meta["final_state"])
+    # part_states measures from system_end's reference configuration: the rigid pose at t_end
+    return write_state_csv(path, part_states(system_end, q, v - np.asarray(system_end.initial_velocity, dtype=float)))
+
+
 def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, progress: bool = False
         ) -> SimulationResult:
     """Simulate ``case`` of ``mechanism`` on the nonlinear engine (see the module docstring).
@@ -354,13 +381,17 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
             raise ModelError(f"nonlinear: option dt = {opts.dt!r} s must divide the case's step {case.dt:g} s "
                              "(the output grid); or give substeps")
     rho = opts.rho()
-    start = opts.start(("static", "undeformed", "quasi-static"), "static", "planar mechanisms")
+    if opts.state_file is None and case.state_file is not None:  # the case's given start
+        opts = dataclasses.replace(opts, state_file=case.state_file, initial_state=None)
+    start = opts.start(("static", "undeformed", "quasi-static", "given"), "static", "planar mechanisms")
     flexible = opts.flexible
     damping = mechanism.damping.overridden_by(opts)  # the file's [damping], parts replaced by options
     zeta = damping.modal_ratio
     flex_members, flex_cylinders = flexible_parts(mechanism, flexible)
     model, system, _ = convert(mechanism, case, flexible=flexible, damping=damping)
-    if start != "undeformed":
+    if start == "given":
+        apply_mechanism_state(system, str(opts.state_file), case.t_start)
+    elif start != "undeformed":
         quasi_static_start(system, case.t_start, inertia=start == "quasi-static")
     beta = damping.rayleigh_beta
     try:
@@ -438,6 +469,7 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
                           f"joint_torque:{pin.name}": "N m"})
     fields = mechanism_fields(mechanism, model, system, traj, rigid.q, signals)
     meta = dict(base.meta)
+    meta["final_state"] = (np.asarray(traj.q[-1], dtype=float).copy(), np.asarray(traj.v[-1], dtype=float).copy())
     meta.update({"case": case.name, "end_effector": case.end_effector, "substeps": substeps, "rho_inf": rho,
                  "dt_s": case.dt / substeps,
                  "flexible_members": list(flex_members), "flexible_cylinders": list(flex_cylinders), "initial_state": start, "damping_ratio": zeta,

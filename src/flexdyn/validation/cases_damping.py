@@ -41,7 +41,7 @@ EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "hydraulic_boom.tom
 DT, T_END = 5e-4, 0.6  # s: ~9 periods of the 14.8 Hz mode, 135 samples per period
 
 #: the three parts of the specification, each alone (KedOptions / NonlinearOptions keywords)
-VARIANTS: dict[str, dict[str, float]] = {
+VARIANTS: dict[str, dict[str, Any]] = {
     "modal ratio 0.03": {"damping_ratio": 0.03},
     "Rayleigh alpha 2/s, beta 4e-4 s": {"rayleigh_alpha": 2.0, "rayleigh_beta": 4e-4},
     "cylinder dashpot": {"cylinder_damping": 0.0},  # set from the hand calculation below
