@@ -60,8 +60,8 @@ def given_initial_state() -> list[Check]:
     omega, _, _ = _hand(base)
     period = 2 * math.pi / omega
     checks: list[Check] = []
-    ked_opts = dict(flexible="cylinders", check="off", reactions=False, fields=False)
-    nl_opts = dict(substeps=1, rho_inf=1.0, flexible="cylinders")
+    ked_opts: dict[str, Any] = dict(flexible="cylinders", check="off", reactions=False, fields=False)
+    nl_opts: dict[str, Any] = dict(substeps=1, rho_inf=1.0, flexible="cylinders")
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         # -- release from twice the static deflection ---------------------------------------
