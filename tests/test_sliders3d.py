@@ -88,3 +88,20 @@ def test_bad_sliders_name_field_value_unit_and_rule() -> None:
     assert "slider 'rail'" in text and "0.5 m off its guide" in text and "must lie on the guide" in text
     with pytest.raises(ModelError, match="direction = \\(0.0, 0.0, 0.0\\) \\(1\\) must be a non-zero"):
         SliderConstraint(name="z", b=Anchor(body="cart"), point=(0.0, 0.0, 0.0), direction=(0.0, 0.0, 0.0))
+
+
+def test_the_rotating_guide_example_slides_out_as_the_closed_form() -> None:
+    # examples/rotating_guide.toml: the validation case's rig as a file, its turning start given
+    # by the state file its [system] names; the same bound as slider3d-rotating-guide
+    # ((lam dt)^2 lam T |s(T) - s_eq| = 9.2e-6 m at dt = 1 ms; seen 6.0e-7 m)
+    from pathlib import Path
+
+    import flexdyn
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "rotating_guide.toml"
+    res = flexdyn.simulate(flexdyn.load(path), method="nonlinear", progress=False)
+    lam = 4.0 * math.sin(math.radians(60.0))
+    s_eq = 9.81 * math.cos(math.radians(60.0)) / lam**2
+    exact = s_eq + (0.5 - s_eq) * np.cosh(lam * res.time)
+    bound = (lam * 1e-3) ** 2 * lam * 0.6 * (0.5 - s_eq) * math.cosh(lam * 0.6)
+    assert np.abs(np.asarray(res["slider_position:rod"]) + 0.5 - exact).max() < bound
