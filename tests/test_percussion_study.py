@@ -123,3 +123,20 @@ def test_flexible_settings_table_is_checked() -> None:
         parse_flexible_settings({"elements_per_link": [3, 0], "start": "sagged", "rho_inf": 2}, 4, source="arm.toml")
     text = str(info.value)
     assert "flexible.elements_per_link" in text and "flexible.start = 'sagged'" in text and "flexible.rho_inf = 2" in text
+
+
+def test_reported_frequencies_are_mesh_converged() -> None:
+    """The study's frequencies are Richardson-extrapolated from its mesh and one with twice the
+    elements: on a coarse (2, 1, 2, 1) base they must land much closer to a 4x finer mesh than
+    the base does (the element converges as O(h^2): the extrapolation removes the h^2 term, the
+    4x mesh itself is still ~1/16 of the base's error off)."""
+    from flexdyn.nonlinear.serial_arm import start_frequencies
+    from flexdyn.studies.percussion import _converged_frequencies
+
+    arm, _, s = load_percussion_model()
+    base = FlexibleSettings(elements_per_link=(2, 1, 2, 1), time_step=s.time_step, rho_inf=s.rho_inf, start=s.start)
+    f_base = _converged_frequencies(arm, base, extrapolate=False)
+    f_rich = _converged_frequencies(arm, base, extrapolate=True)
+    f_fine = start_frequencies(arm, FlexibleSettings(elements_per_link=(8, 4, 8, 4), time_step=s.time_step,
+                                                     rho_inf=s.rho_inf, start=s.start))
+    assert np.all(np.abs(f_rich - f_fine) < 0.25 * np.abs(f_base - f_fine))

@@ -154,6 +154,25 @@ def _bowl_profile(pan: PanSetup) -> tuple[FloatArray, FloatArray]:
     return s, pan.placement.origin[2] + pan.layout.surface_height(np.abs(s))
 
 
+def _converged_frequencies(arm: SerialArm, settings: FlexibleSettings, *, extrapolate: bool) -> FloatArray:
+    """Lowest natural frequencies (Hz) at the start pose; with ``extrapolate``, Richardson-
+    extrapolated from the study's mesh and one with twice the elements per link.
+
+    The element's frequencies converge as O(h^2): on the percussion arm the sixth frequency is
+    144.650 / 143.378 / 143.063 / 142.985 Hz with 1 / 2 / 4 / 8 times the default elements
+    (differences 1.27, 0.315, 0.078: ratio 4.0). The default mesh alone is up to 1.2 % high; the
+    extrapolation from 1x and 2x (142.954 Hz) agrees with that from 4x and 8x (142.959 Hz) to
+    4e-5, for a fraction of the cost of the finer meshes (the eigenproblem grows as n^3).
+    """
+    coarse = start_frequencies(arm, settings)
+    if not extrapolate:
+        return coarse
+    fine = start_frequencies(arm, FlexibleSettings(elements_per_link=tuple(2 * n for n in settings.elements_per_link),
+                                                   time_step=settings.time_step, rho_inf=settings.rho_inf,
+                                                   start=settings.start))
+    return np.asarray((4.0 * fine - coarse) / 3.0)
+
+
 def _claim_test(time: FloatArray, deviation: FloatArray, qdd: FloatArray, move_time: float) -> dict[str, Any]:
     """Where is the deviation largest, and how large are the joint accelerations there?"""
     k = int(np.argmax(deviation))
@@ -223,7 +242,7 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
         flex = flexible_analysis(arm, settings, progress=True)
         other_start = "static" if settings.start == "undeformed" else "undeformed"
         flex_other = flexible_analysis(arm, settings, start=other_start, progress=True)
-        freqs = start_frequencies(arm, settings)
+        freqs = _converged_frequencies(arm, settings, extrapolate=not quick)
     else:
         flex_reason = "flexible analysis not requested"
 
@@ -273,6 +292,9 @@ def run_study(out_dir: Path, *, quick: bool = False, model_path: Path | None = N
         summary["error_to_note_ratio"] = summary["max_abs_error_after_move_mm"]["total"] / (pan.layout.note_size * 1e3)
         summary["max_von_mises_MPa_by_link"] = [float(np.max(flex[f"stress_vm_max:{link.name}"]) / 1e6) for link in arm.links]
         summary["first_frequencies_hz_at_start"] = [float(f) for f in (freqs if freqs is not None else [])]
+        summary["first_frequencies_method"] = (
+            "Richardson extrapolation (O(h^2)) of the study's mesh and one with twice the elements per link"
+            if not quick else "the study's mesh")
         summary["max_joint_torque_flexible_Nm"] = [float(np.abs(flex[f"joint_torque:{n}"]).max()) for n in names]
         deviation = np.abs(np.linalg.norm(rigid.delta, axis=1) - np.linalg.norm(delta_flex, axis=1))
         assert flex_other is not None
@@ -408,7 +430,8 @@ def _report(s: dict[str, Any], arm: SerialArm, pan: PanSetup) -> str:
         f"{f['time_step_s'] * 1e3:g} ms, generalized-alpha rho_inf = {f['rho_inf']:g}; {f['steps']} steps. Joint-angle "
         f"tracking error {f['max_joint_angle_tracking_error_rad']:.1e} rad.",
         "",
-        f"- First natural frequencies at the start pose (joints locked): {_fmt(s['first_frequencies_hz_at_start'])} Hz.",
+        f"- First natural frequencies at the start pose (joints locked): {_fmt(s['first_frequencies_hz_at_start'])} Hz "
+        f"({s.get('first_frequencies_method', 'the study mesh')}).",
         f"- Positioning error after {s['move_time_s']:g} s, max |E|: x {e['x']:.3f} mm, y {e['y']:.3f} mm, z {e['z']:.3f} mm, "
         f"total {e['total']:.3f} mm, i.e. {ratio * 100:.2f} % of the {s['note_size_mm']:.0f} mm note.",
         f"- Peak von Mises stress per link: {_fmt(s['max_von_mises_MPa_by_link'])} MPa "
