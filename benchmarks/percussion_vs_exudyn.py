@@ -10,8 +10,9 @@ section frames, element lengths, stiffnesses [EA, GAy, GAz, GJ, EIy, EIz], rotar
 lumped masses and nodal gravity forces), with its 3D geometrically exact beam
 (`ObjectBeamGeometricallyExact`, two nodes, Lie-group rotation-vector nodes
 `NodeRigidBodyRotVecLG`: the element type closest to flexdyn's `beam3d`), each joint a
-`GenericJoint` whose relative rotation about the joint axis follows the joint law (index 3),
-generalized-alpha with rho_inf = 0.9 in both codes.
+`GenericJoint` whose relative rotation about the joint axis follows the joint law through a
+Python user function (index 3; the table counts those calls and estimates their Python cost),
+generalized-alpha with rho_inf = 0.9 in both codes, modified Newton in both.
 
 Both codes are timed interleaved in this process (median of ``--repeats``). Accuracy: max over
 time of |tip - tip_ref| (mm), against a converged flexdyn reference (twice the finest element

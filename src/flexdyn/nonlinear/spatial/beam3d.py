@@ -24,8 +24,10 @@ strain energy ``L0/2 (Gamma.C_G Gamma + kappa.C_K kappa)``:
     f_theta1 = exp(psi/2) g_m - Jl^-1(psi)^T g_psi,   f_theta2 = Jr^-1(psi)^T g_psi.
 
 The element is objective and captures geometric stiffening exactly in the limit of fine meshes
-(the strains are the exact, nonlinear ones). Its tangent is the derivative of this vector with
-respect to the 12 DOFs, formed by central differences on the Lie group, all elements at once.
+(the strains are the exact, nonlinear ones). The engine's forces and analytic tangent are the
+compiled `flexdyn.nonlinear.spatial.kernels3d`; this NumPy element serves stress recovery over
+whole trajectories, Rayleigh-damped models, and (`element_tangent`, central differences on the
+Lie group) the tests' reference tangent.
 
 Mass: consistent for translations (``rho A L0 / 6 [2 1; 1 2]`` per direction, constant in global
 axes), lumped for rotations (``L0/2 diag(rho J, rho Iy, rho Iz)`` per node in the material frame,
