@@ -101,13 +101,14 @@ def flexible_analysis(
     ``joint_angle:<j>``, ``joint_torque:<j>``, prismatic joints' ``joint_position:<j>`` (m),
     ``joint_velocity:<j>`` (m/s), ``joint_force:<j>`` (N), ``stress_vm_max:<link>``, energies). ``start``
     (``"undeformed"``, ``"static"`` or ``"given"``: from ``options.state_file``, else
-    ``settings.state_file``) overrides ``settings.start`` (and ``settings.state_file``);
+    ``settings.state_file``; default: ``"given"`` when either names a file, else
+    ``settings.start``) overrides ``settings.start`` (and ``settings.state_file``);
     ``options`` sets the integrator (its ``rho_inf`` and start are those of ``settings``)."""
     from flexdyn.nonlinear.spatial.simulate3d import simulate
 
     model = build_flexible_model(arm, settings, stiffness_scale=stiffness_scale)
-    chosen = start if start is not None else ("given" if settings.state_file is not None else settings.start)
     given_file = options.state_file if options is not None and options.state_file is not None else settings.state_file
+    chosen = start if start is not None else ("given" if given_file is not None else settings.start)
     opts = NonlinearOptions.of(options, {"rho_inf": settings.rho_inf,
                                          "initial_state": None if chosen == "given" else chosen,
                                          "state_file": given_file if chosen == "given" else None})
