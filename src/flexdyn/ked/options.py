@@ -4,6 +4,7 @@ validated when made."""
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -41,8 +42,10 @@ class KedOptions:
         (see `flexdyn.ked.simulate`).
     n_frequencies
         Natural frequencies reported as ``frequency:<k>`` (0 to 6).
-    damping_ratio
-        Modal damping ratio, 1, in [0, 1).
+    damping_ratio, rayleigh_alpha, rayleigh_beta, cylinder_damping
+        The damping (`flexdyn.model.damping`): modal ratio (1, in [0, 1)), Rayleigh ``alpha``
+        (1/s) and ``beta`` (s), and a dashpot on every flexible cylinder (N s/m). None: the
+        mechanism file's ``[damping]`` (else none); a value given replaces the file's.
     n_modes
         Modal solver: modes kept (None: all).
     static_correction
@@ -72,6 +75,9 @@ class KedOptions:
     fields
         Recover the section forces: the ``stress_vm_max`` signals and the mesh fields
         (``result.fields``, for ``--vtk``/``--animate``).
+    state_file
+        Start from the elastic state and velocity in this CSV (`flexdyn.ked.given_state`;
+        docs/model-format.md) instead of ``initial_state``; None: the case's ``state_file``, if any.
     """
 
     flexible: str | tuple[str, ...] = "all"
@@ -82,7 +88,10 @@ class KedOptions:
     load: Literal["linear", "constant"] = "linear"
     hold: Literal["midpoint", "start"] = "midpoint"
     n_frequencies: int = 6
-    damping_ratio: float = 0.0
+    damping_ratio: float | None = None
+    rayleigh_alpha: float | None = None
+    rayleigh_beta: float | None = None
+    cylinder_damping: float | None = None
     n_modes: int | None = None
     static_correction: bool = False
     substeps: int | None = None
@@ -95,6 +104,7 @@ class KedOptions:
     check: Literal["auto", "error", "warn", "off"] = "auto"
     reactions: bool = True
     fields: bool = True
+    state_file: str | None = None
 
     def __post_init__(self) -> None:
         check_flexible("ked", self)
@@ -105,8 +115,11 @@ class KedOptions:
         check_choice("ked", "hold", self.hold, ("midpoint", "start"))
         check_number("ked", "n_segments", self.n_segments, "segments", minimum=1, integer=True, optional=True)
         check_number("ked", "n_frequencies", self.n_frequencies, "frequencies", minimum=0, maximum=6, integer=True)
-        check_number("ked", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0)
-        if self.damping_ratio >= 1.0:
+        check_number("ked", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0, optional=True)
+        check_number("ked", "rayleigh_alpha", self.rayleigh_alpha, "1/s", minimum=0.0, optional=True)
+        check_number("ked", "rayleigh_beta", self.rayleigh_beta, "s", minimum=0.0, optional=True)
+        check_number("ked", "cylinder_damping", self.cylinder_damping, "N s/m", minimum=0.0, optional=True)
+        if self.damping_ratio is not None and self.damping_ratio >= 1.0:
             raise ModelError(f"ked: option damping_ratio = {self.damping_ratio!r} must lie in [0, 1) (under-critical)")
         check_number("ked", "n_modes", self.n_modes, "modes", minimum=1, integer=True, optional=True)
         check_number("ked", "substeps", self.substeps, "steps per segment", minimum=1, integer=True, optional=True)
@@ -119,6 +132,8 @@ class KedOptions:
 
         check_choice("ked", "frame", self.frame, ("co-rotated", "global"))
         check_choice("ked", "check", self.check, ("auto", "error", "warn", "off"))
+        if self.state_file is not None and not isinstance(self.state_file, (str, os.PathLike)):
+            raise ModelError(f"ked: option state_file = {self.state_file!r} must be a path")
         for flag in ("geometric", "centrifugal", "reactions", "fields"):
             if not isinstance(getattr(self, flag), bool):
                 raise ModelError(f"ked: option {flag} = {getattr(self, flag)!r} must be true or false")
@@ -130,7 +145,7 @@ class KedOptions:
 
     def solver_options(self) -> dict[str, Any]:
         """Keywords of the chosen integrator (`flexdyn.ked.integrate.SOLVERS`)."""
-        out: dict[str, Any] = {"damping_ratio": float(self.damping_ratio)}
+        out: dict[str, Any] = {}
         if self.solver == "newmark":
             out["substeps"] = int(self.substeps or NEWMARK_SUBSTEPS)
         if self.n_modes is not None:

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from flexdyn.model.damping import NO_DAMPING, Damping
 from flexdyn.errors import ModelError
 from flexdyn.model.hydraulics import HydraulicCylinder
 from flexdyn.model.material import Material
@@ -410,6 +411,10 @@ class LoadCase:
     loads
         Names of the payloads and forces that act in this case; empty: all of them act
         (`Mechanism.acting_loads`).
+    state_file
+        A given initial elastic state and velocity (CSV, docs/model-format.md), absolute or
+        relative to the working directory (the loader resolves the file's key against the model
+        file); KED and the nonlinear method start from it.
     """
 
     name: str
@@ -421,6 +426,7 @@ class LoadCase:
     end_effector: str
     gravity: Vec2 = (0.0, -9.81)
     loads: tuple[str, ...] = ()
+    state_file: str | None = None
 
     def __post_init__(self) -> None:
         problems = []
@@ -481,9 +487,12 @@ class Mechanism:
     forces: tuple[PointForce, ...] = ()
     cases: Mapping[str, LoadCase] = field(default_factory=dict)
     description: str = ""
+    damping: Damping = NO_DAMPING
 
     def __post_init__(self) -> None:
         problems = validate_topology(self)
+        problems += [f"damping: cylinders.{n}: no cylinder '{n}'" for n in self.damping.cylinders
+                     if not any(c.name == n for c in self.cylinders)]
         if problems:
             raise ModelError(problems)
 

@@ -69,15 +69,21 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
         Naming the file, the line, the column, the value and the rule broken (all problems
         together).
     """
+    return read_part_states(path, part_node_counts(model), model.name, dim=model.dim)
+
+
+def read_part_states(path: str | os.PathLike[str], counts: dict[str, int], model_name: str, *, dim: int = 2
+                     ) -> dict[str, PartState]:
+    """`read_state_csv` for any mesh: ``counts`` maps each part to its number of nodes (KED's
+    mechanism mesh, `flexdyn.ked.given_state`, as well as a `FlexibleSystem`'s)."""
     p = Path(path)
     src = str(p)
-    columns = state_columns(model.dim)
+    columns = state_columns(dim)
     k = (len(columns) - 2) // 2  # values per node in each of displacement and velocity
     if not p.is_file():
         raise ModelError("initial state file: not found, or not a regular file", src)
     if p.stat().st_size > _MAX_BYTES:
         raise ModelError(f"initial state file: {p.stat().st_size} bytes exceeds the limit {_MAX_BYTES}", src)
-    counts = part_node_counts(model)
     pc = ProblemCollector(src)
     seen: dict[tuple[str, int], int] = {}
     data = {name: (np.zeros((n, k)), np.zeros((n, k))) for name, n in counts.items()}
@@ -88,7 +94,7 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
     header = [h.strip() for h in rows[0]]
     if tuple(header) != columns:
         raise ModelError(f"initial state file, line 1: header {','.join(header)!r} must be exactly "
-                         f"{','.join(columns)!r} (a {model.dim}D model)", src)
+                         f"{','.join(columns)!r} (a {dim}D model)", src)
     for line_no, row in enumerate(rows[1:], start=2):
         if not any(cell.strip() for cell in row):
             continue
@@ -97,7 +103,7 @@ def read_state_csv(path: str | os.PathLike[str], model: FlexibleSystem) -> dict[
             continue
         part, node_text = row[0].strip(), row[1].strip()
         if part not in counts:
-            pc.add(f"line {line_no}, column part: {part!r} is no beam or rigid body of model '{model.name}' "
+            pc.add(f"line {line_no}, column part: {part!r} is no beam or rigid body of model '{model_name}' "
                    f"(known: {', '.join(sorted(counts))})")
             continue
         try:
@@ -172,4 +178,4 @@ def write_state_csv(path: str | os.PathLike[str], states: dict[str, PartState]) 
     return atomic_write_text(path, buffer.getvalue())
 
 
-__all__ = ["STATE_COLUMNS_2D", "STATE_COLUMNS_3D", "state_columns", "state_file_key", "PartState", "part_node_counts", "read_state_csv", "write_state_csv"]
+__all__ = ["STATE_COLUMNS_2D", "STATE_COLUMNS_3D", "state_columns", "state_file_key", "PartState", "part_node_counts", "read_part_states", "read_state_csv", "write_state_csv"]
