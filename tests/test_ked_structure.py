@@ -350,3 +350,71 @@ def test_elementwise_rotations_equal_the_block_diagonal_products() -> None:
     assert np.abs(_to_body_axes(T, c, s, 1) - Rt @ T).max() <= tol
     assert np.abs(rotate_triples(v, ang) - np.einsum("sij,sj->si", R, v)).max() <= tol
     assert np.abs(rotate_triples(v, ang, inverse=True) - np.einsum("sij,sj->si", Rt, v)).max() <= tol
+
+
+def test_damping_table_is_read_by_both_methods_and_options_replace_it() -> None:
+    """A mechanism file's [damping] table is the model's; a run option replaces its part; KED's
+    Newmark solver refuses the parts it cannot take; an over-critical Rayleigh mode is refused."""
+    import dataclasses as dc
+
+    from flexdyn.errors import ModelError, SolverError
+    from flexdyn.model.fields import load_toml
+    from flexdyn.model.mechanism_loader import mechanism_from_dict
+    from flexdyn.nonlinear import method
+
+    data = load_toml(EXAMPLES / "hydraulic_boom.toml")
+    data["damping"] = {"rayleigh_beta": "4e-4 s", "cylinders": {"lift": "1e5 N s/m"}}
+    mech = mechanism_from_dict(data)
+    assert mech.damping.rayleigh_beta == pytest.approx(4e-4) and mech.damping.cylinder_damping("lift") == 1e5
+    held = dc.replace(mech.case("holding"), dt=0.005, t_end=0.05)
+    mech = dc.replace(mech, cases={**mech.cases, "holding": held})
+    r = simulate_ked(mech, "holding", KedOptions(flexible="cylinders", initial_state="undeformed", check="off"))
+    assert r.meta["damping"]["rayleigh_beta_s"] == pytest.approx(4e-4)
+    assert r.meta["damping"]["cylinder_N_s_per_m"] == {"lift": 1e5}
+    r2 = simulate_ked(mech, "holding", KedOptions(flexible="cylinders", initial_state="undeformed", check="off",
+                                                  rayleigh_beta=0.0, cylinder_damping=0.0))
+    assert r2.meta["damping"]["rayleigh_beta_s"] == 0.0 and r2.meta["damping"]["cylinder_N_s_per_m"] == {"lift": 0.0}
+    from flexdyn.nonlinear.options import NonlinearOptions
+
+    nl = method.run(mech, held, NonlinearOptions(substeps=1, flexible="cylinders", initial_state="undeformed"))
+    assert nl.meta["rayleigh_beta_s"] == pytest.approx(4e-4) and nl.meta["cylinder_damping_N_s_per_m"] == {"lift": 1e5}
+    with pytest.raises(ModelError, match="modal solver"):
+        simulate_ked(mech, "holding", KedOptions(flexible="cylinders", solver="newmark", check="off"))
+    with pytest.raises(SolverError, match="over-critical"):
+        simulate_ked(mech, "holding", KedOptions(flexible="cylinders", check="off", rayleigh_beta=1.0))
+    bad = dict(data, damping={"modal_ratio": 1.5, "cylinders": {"nope": "1 N s/m"}})
+    with pytest.raises(ModelError, match="modal_ratio"):
+        mechanism_from_dict(bad)
+
+
+def test_state_file_from_the_case_table_and_the_cli(tmp_path) -> None:
+    """A case's ``state_file`` (relative to the model file) starts KED from it; a state that
+    pulls a pin apart is refused naming the part; ``flexdyn run --method ked --state-file``."""
+    import dataclasses
+    import shutil
+
+    from flexdyn.cli.main import main
+    from flexdyn.ked.given_state import mesh_parts, write_ked_state
+    from flexdyn.ked.simulate import run_ked_checked
+
+    model = tmp_path / "boom.toml"
+    shutil.copy(EXAMPLES / "hydraulic_boom.toml", model)
+    text = model.read_text().replace('locked = ["lift"]', 'locked = ["lift"]\nstate_file = "start.csv"')
+    model.write_text(text)
+    mech = load_mechanism(model)
+    assert mech.case("holding").state_file == str(tmp_path / "start.csv")
+    opts = KedOptions(flexible="all", check="off")
+    base = run_ked_checked(mech, "lifting", opts)
+    z0 = 2.0 * base.z_static[0]
+    write_ked_state(tmp_path / "start.csv", base.structure, z0, np.zeros_like(z0))
+    r = run_ked_checked(mech, "holding", opts)
+    assert r.options["state_file"] == str(tmp_path / "start.csv")
+    assert np.allclose(r.z[0], z0, rtol=0, atol=1e-12 * np.abs(z0).max())
+    bad = z0.copy()
+    bad[mesh_parts(base.structure)["arm"][0]] += 1e-3  # the arm's node at the ground pin O moves
+    write_ked_state(tmp_path / "bad.csv", base.structure, bad, np.zeros_like(bad))
+    with pytest.raises(ModelError, match="do not satisfy the joints"):
+        run_ked_checked(mech, "holding", dataclasses.replace(opts, state_file=str(tmp_path / "bad.csv")))
+    out = tmp_path / "out"
+    assert main(["run", str(model), "--case", "holding", "--method", "ked", "--state-file", str(tmp_path / "start.csv"),
+                 "--out", str(out), "--no-plots", "--quiet"]) == 0
