@@ -32,6 +32,10 @@ than `CONTRACTION_LIMIT`, after a slow step, and before any retry. A step whose 
 iteration fails is retried as two half steps, down to ``max_halvings``; then a `SolverError`
 names the time, step, residual and the element or joint of the largest residual.
 
+The planar engine takes its steps in compiled batches (`BatchSteps`,
+`flexdyn.nonlinear.stepper2d`: the same step in numba, band storage and a banded LU); a step
+a batch cannot take comes back to `_step` here.
+
 The engines differ only through `StepProblem`: which DOFs are unknown (2D eliminates supports
 and prescribed angles, which ``impose`` sets; 3D keeps every DOF), how configurations are
 composed (``integrate``) and the tangent operator. `simulate_problem` (2D) and
