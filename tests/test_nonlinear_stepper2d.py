@@ -185,3 +185,10 @@ def test_cylinder_tangents_match_finite_differences() -> None:
     assert K0 is not None
     assert np.abs(K0 - K0_fd[ix]).max() <= 1e-6 * np.abs(K0).max()
     assert np.abs(C - C_fd[ix]).max() <= 1e-6 * np.abs(C).max()
+
+
+def test_outputs_across_batches() -> None:
+    # 2500 steps: two batches (BATCH_STEPS = 2000), outputs every 7th step and the last
+    (tc, _), (tp, _) = _both_paths(_slider_crank(6), 0.25, 1e-4, output_every=7)
+    assert len(tc.time) == 2500 // 7 + 2 and np.array_equal(tc.time, tp.time)
+    assert np.abs(np.asarray(tc.q) - np.asarray(tp.q)).max() <= 1e-10 * np.abs(np.asarray(tp.q)).max()
