@@ -107,3 +107,14 @@ def test_bad_joint_types_and_units_are_named(tmp_path: Path) -> None:
         load_serial_arm(path)
     with pytest.raises(ModelError, match="joint = 'screw' must be one of 'revolute', 'prismatic'"):
         DHParameters(a=0.0, alpha=0.0, joint="screw")
+
+
+def test_a_chain_joint_names_what_a_prismatic_joint_takes() -> None:
+    from flexdyn.nonlinear.spatial.chain import ChainJoint
+
+    law = ConstantSignal(name="q", value=0.0)
+    with pytest.raises(ModelError, match="chain joint 'z': a prismatic joint takes a position signal \\(m\\)"):
+        ChainJoint(name="z", kind="prismatic", angle=law)
+    with pytest.raises(ModelError, match="a revolute or clamp joint takes no position"):
+        ChainJoint(name="r", position=law)
+    assert ChainJoint(name="free", kind="prismatic").position is None  # a free slider
