@@ -141,14 +141,16 @@ def _remember_last(stiffness: Callable[[float], float]) -> Callable[[float], flo
     return remembered
 
 
-def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all", rayleigh_beta: float = 0.0,
-            cylinder_damping: float = 0.0) -> tuple[Any, Any, FloatArray]:
+def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all", damping: Any = None
+            ) -> tuple[Any, Any, FloatArray]:
     """``(FlexibleSystem, System2D, v0)`` for ``mechanism`` in ``case`` at its start time.
 
     ``flexible`` chooses the flexible parts as in KED (`flexdyn.ked.structure.resolve_flexible`):
     ``"all"``, ``"links"`` (cylinders rigid), ``"cylinders"`` (beam members rigid) or names.
     ``rayleigh_beta`` (s) is the stiffness-proportional damping of the beams and oil columns,
-    ``cylinder_damping`` (N s/m) an extra viscous damping of every flexible cylinder.
+    ``damping`` (`flexdyn.model.damping.Damping`, default the mechanism's): Rayleigh ``alpha``,
+    ``beta`` on the beams (``beta`` on the oil columns too) and each flexible cylinder's dashpot;
+    its modal ratio is applied by `run` (it needs the first mode).
     """
     from flexdyn.kinematics.planar import point_trajectory, solve_kinematics
     from flexdyn.model.mechanism import BeamMember
@@ -161,6 +163,7 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
     from flexdyn.nonlinear.system2d import System2D
 
     pc = ProblemCollector(source=mechanism.name)
+    spec = mechanism.damping if damping is None else damping
     flex_members, flex_cylinders = flexible_parts(mechanism, flexible)
     t0 = case.t_start
     kin = solve_kinematics(mechanism, case.name, times=np.array([t0]))
@@ -254,7 +257,8 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
             pass  # the missing anchor is reported above; building the element would hide it
         elif c.name in flex_cylinders:
             springs.append(CompliantCylinder(name=c.name, b=b, a=a, ground_point=gp, length=length,
-                                             stiffness=_remember_last(c.stiffness), damping=cylinder_damping))
+                                             stiffness=_remember_last(c.stiffness),
+                                             damping=spec.cylinder_damping(c.name)))
         else:
             distances.append(DistanceConstraint(name=c.name, b=b, a=a, ground_point=gp, length=length))
         if c.base_body is not None:
@@ -301,7 +305,8 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
     model = FlexibleSystem(
         name=mechanism.name, dim=2, beams=tuple(beams), bodies=tuple(bodies), point_masses=tuple(masses),
         joints=tuple(joints), loads=tuple(loads), outputs=tuple(outputs), distances=tuple(distances),
-        sliders=tuple(sliders), cylinders=tuple(springs), rayleigh_beta=rayleigh_beta,
+        sliders=tuple(sliders), cylinders=tuple(springs), rayleigh_beta=spec.rayleigh_beta,
+        rayleigh_alpha=spec.rayleigh_alpha,
         gravity=(float(case.gravity[0]), float(case.gravity[1])),
     )
     system = System2D(model)
@@ -330,6 +335,33 @@ def spring_force_history(system: Any, traj: Any) -> FloatArray:
     return np.array([system.spring_forces(q, v, float(t))[3] for q, v, t in zip(traj.q, traj.v, traj.time)])
 
 
+def apply_mechanism_state(system: Any, path: str, t_start: float) -> None:
+    """Start ``system`` (a converted mechanism, `convert`) from a state file on its mesh (the
+    converted model's beams and bodies, `flexdyn.nonlinear.given_state`): displacements from the
+    rigid pose at the start, velocities relative to the rigid motion (added to it)."""
+    from flexdyn.nonlinear.given_state import apply_state_file
+
+    rigid_velocity = np.asarray(system.initial_velocity, dtype=float).copy()
+    apply_state_file(system, path, t_start)
+    system.initial_velocity = rigid_velocity + np.asarray(system.initial_velocity, dtype=float)
+
+
+def write_mechanism_state(path: str, mechanism: Any, case: Any, result: SimulationResult, *,
+                          flexible: str | Sequence[str] = "all") -> Any:
+    """Write the last instant of a nonlinear mechanism run (``result.meta["final_state"]``) as a
+    state file that a case starting at that time reads: displacements from the rigid pose there,
+    velocities relative to the rigid motion there (the converted model at the end time)."""
+    from flexdyn.model.state_file import write_state_csv
+    from flexdyn.nonlinear.given_state import part_states
+
+    t_end = float(result.time[-1])
+    at_end = dataclasses.replace(case, t_start=t_end, t_end=t_end + case.dt, state_file=None)
+    _, system_end, _ = convert(mechanism, at_end, flexible=flexible)
+    q, v = (np.asarray(a, dtype=float) for a in result.meta["final_state"])
+    # part_states measures from system_end's reference configuration: the rigid pose at t_end
+    return write_state_csv(path, part_states(system_end, q, v - np.asarray(system_end.initial_velocity, dtype=float)))
+
+
 def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, progress: bool = False
         ) -> SimulationResult:
     """Simulate ``case`` of ``mechanism`` on the nonlinear engine (see the module docstring).
@@ -349,14 +381,19 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
             raise ModelError(f"nonlinear: option dt = {opts.dt!r} s must divide the case's step {case.dt:g} s "
                              "(the output grid); or give substeps")
     rho = opts.rho()
-    start = opts.start(("static", "undeformed", "quasi-static"), "static", "planar mechanisms")
+    if opts.state_file is None and case.state_file is not None:  # the case's given start
+        opts = dataclasses.replace(opts, state_file=case.state_file, initial_state=None)
+    start = opts.start(("static", "undeformed", "quasi-static", "given"), "static", "planar mechanisms")
     flexible = opts.flexible
-    zeta = opts.damping_ratio
+    damping = mechanism.damping.overridden_by(opts)  # the file's [damping], parts replaced by options
+    zeta = damping.modal_ratio
     flex_members, flex_cylinders = flexible_parts(mechanism, flexible)
-    model, system, _ = convert(mechanism, case, flexible=flexible)
-    if start != "undeformed":
+    model, system, _ = convert(mechanism, case, flexible=flexible, damping=damping)
+    if start == "given":
+        apply_mechanism_state(system, str(opts.state_file), case.t_start)
+    elif start != "undeformed":
         quasi_static_start(system, case.t_start, inertia=start == "quasi-static")
-    beta = 0.0
+    beta = damping.rayleigh_beta
     try:
         omega1: float | None = lowest_frequency(system, case.t_start)
     except (ModelError, np.linalg.LinAlgError):
@@ -367,7 +404,7 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
         # KED damps every mode by zeta; the nonlinear beams and oil columns take stiffness-
         # proportional damping beta = 2 zeta / omega_1, exact for the first mode at the start
         # (which carries the deviation) and heavier for the higher modes (zeta omega / omega_1)
-        beta = 2.0 * zeta / omega1
+        beta += 2.0 * zeta / omega1
         model = dataclasses.replace(model, rayleigh_beta=beta)
         system.model = model  # System2D reads the damping from its model at every evaluation
     traj = simulate_problem(system, t0=case.t_start, t_end=case.t_end, dt=case.dt / substeps, rho_inf=rho,
@@ -432,10 +469,12 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
                           f"joint_torque:{pin.name}": "N m"})
     fields = mechanism_fields(mechanism, model, system, traj, rigid.q, signals)
     meta = dict(base.meta)
+    meta["final_state"] = (np.asarray(traj.q[-1], dtype=float).copy(), np.asarray(traj.v[-1], dtype=float).copy())
     meta.update({"case": case.name, "end_effector": case.end_effector, "substeps": substeps, "rho_inf": rho,
                  "dt_s": case.dt / substeps,
                  "flexible_members": list(flex_members), "flexible_cylinders": list(flex_cylinders), "initial_state": start, "damping_ratio": zeta,
-                 "rayleigh_beta_s": beta,
+                 "rayleigh_beta_s": beta, "rayleigh_alpha_per_s": damping.rayleigh_alpha,
+                 "cylinder_damping_N_s_per_m": {c: damping.cylinder_damping(c) for c in flex_cylinders},
                  "frequency_1_hz_start": None if omega1 is None else omega1 / (2 * math.pi),
                  "note": "links geometrically exact beams; flexible cylinders oil springs in series with the "
                          "prescribed piston motion, the others rigid distance constraints"})
