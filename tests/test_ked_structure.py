@@ -397,16 +397,21 @@ def test_state_file_from_the_case_table_and_the_cli(tmp_path) -> None:
     from flexdyn.ked.given_state import mesh_parts, write_ked_state
     from flexdyn.ked.simulate import run_ked_checked
 
+    opts = KedOptions(flexible="all", check="off")
+    base = run_ked_checked(load_mechanism(EXAMPLES / "hydraulic_boom.toml"), "lifting", opts)
+    z0 = 2.0 * base.z_static[0]
+    write_ked_state(tmp_path / "start.csv", base.structure, z0, np.zeros_like(z0))
     model = tmp_path / "boom.toml"
     shutil.copy(EXAMPLES / "hydraulic_boom.toml", model)
     text = model.read_text().replace('locked = ["lift"]', 'locked = ["lift"]\nstate_file = "start.csv"')
     model.write_text(text)
     mech = load_mechanism(model)
     assert mech.case("holding").state_file == str(tmp_path / "start.csv")
-    opts = KedOptions(flexible="all", check="off")
-    base = run_ked_checked(mech, "lifting", opts)
-    z0 = 2.0 * base.z_static[0]
-    write_ked_state(tmp_path / "start.csv", base.structure, z0, np.zeros_like(z0))
+    # the key is checked at load, as in [system] files: a missing file names the field
+    model.write_text(text.replace('"start.csv"', '"missing.csv"'))
+    with pytest.raises(ModelError, match=r"cases\.holding\.state_file = 'missing.csv': no such file"):
+        load_mechanism(model)
+    model.write_text(text)
     r = run_ked_checked(mech, "holding", opts)
     assert r.options["state_file"] == str(tmp_path / "start.csv")
     assert np.allclose(r.z[0], z0, rtol=0, atol=1e-12 * np.abs(z0).max())

@@ -38,6 +38,7 @@ from flexdyn.model.mechanism import (
     SliderJoint,
 )
 from flexdyn.model.signals import Signal, check_bounded, check_finite, parse_signal
+from flexdyn.model.state_file import state_file_key
 
 __all__ = ["load_mechanism", "mechanism_from_dict"]
 
@@ -574,9 +575,7 @@ class _Loader:
             locked = r.names("locked", required=False)
             loads = r.names("loads", required=False)
             g = r.vector("gravity", "acceleration", (2,), required=False)
-            state_file = r.string("state_file") if r.has("state_file") else None
-            if state_file is not None and self.c.source and not Path(state_file).is_absolute():
-                state_file = str(Path(self.c.source).resolve().parent / state_file)  # relative to the model file
+            state_file = state_file_key(r, self.c.source)
             drivers: dict[str, Signal] = {}
             drive = r.raw("drive")
             if drive is None:
