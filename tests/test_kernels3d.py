@@ -96,3 +96,22 @@ def test_compose_is_the_lie_group_update() -> None:
     # the same Rodrigues formula as exp_so3: round-off only
     assert np.abs(xo - (x + d[:, :3])).max() < 1e-15 * 10
     assert np.abs(Ro - R @ exp_so3(d[:, 3:])).max() < 1e-14
+
+
+def test_sparse_tangent_path_gives_the_dense_path_trajectory(monkeypatch) -> None:
+    """Above the dense limit the 3D tangents are CSR and the tangent operator is applied as a
+    sparse product: forced on a small arm, the run equals the dense path's to round-off (the same
+    matrices, another LU)."""
+    from flexdyn.nonlinear.spatial import system3d
+    from flexdyn.nonlinear.spatial.simulate3d import simulate
+    from flexdyn.studies.percussion import FlexibleSettings, build_flexible_model, load_percussion_model
+
+    arm, _, _ = load_percussion_model()
+    model = build_flexible_model(arm, FlexibleSettings(elements_per_link=(2, 1, 2, 1)))
+    dense = simulate(model, t_end=0.05, dt=1e-3)
+    monkeypatch.setattr(system3d, "DENSE_LIMIT", 0)
+    assert system3d.System3D(model).sparse
+    sparse = simulate(model, t_end=0.05, dt=1e-3)
+    # Newton stops at 1e-8 of the 0.42 m scale; the two iterations differ by round-off only
+    assert np.abs(np.asarray(sparse["point:tip"]) - np.asarray(dense["point:tip"])).max() < 1e-10
+    assert sparse.stats.newton_iterations == dense.stats.newton_iterations

@@ -441,11 +441,12 @@ def _step(
         if need_tangent:
             assert K is not None
             A: Any
-            if sp.issparse(K):  # a large planar model: assemble and factorise sparse
-                S = problem.mass_u_sparse + bp * K
+            if sp.issparse(K):  # a large model: assemble and factorise sparse
+                S = problem.mass_u_sparse + bp * problem.tangent_map(K, dq)
                 if C is not None:
                     S = S + gp * sp.csr_matrix(C)
-                A = sp.bmat([[S, sp.csr_matrix(G.T)], [sp.csr_matrix(G), None]], format="csc") if m else S.tocsc()
+                A = (sp.bmat([[S, sp.csr_matrix(G.T)], [sp.csr_matrix(problem.tangent_map(G, dq)), None]], format="csc")
+                     if m else S.tocsc())
             else:
                 A = np.zeros((nu + m, nu + m))
                 S = problem.mass_u + bp * problem.tangent_map(K, dq)

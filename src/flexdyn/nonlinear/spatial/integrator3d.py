@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from flexdyn.nonlinear.integrator import NewtonSettings, Trajectory, consistent_state, integrate
@@ -29,7 +30,8 @@ class _SpatialView:
         self.n_con = system.n_con
         self.free = np.arange(system.n_tan, dtype=np.int64)
         self.mass_u = system.mass
-        self.mass_u_sparse = None  # the spatial tangent is dense
+        # above the dense limit `System3D.evaluate` returns sparse tangents (CSR)
+        self.mass_u_sparse = sp.csr_matrix(system.mass) if getattr(system, "sparse", False) else None
         self.scale_u = system.dof_scale
         self.integrate = system.integrate
         self.impose = system.impose

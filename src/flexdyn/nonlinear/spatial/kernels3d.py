@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-__all__ = ["beam_forces", "beam_tangent", "beam_forces_and_tangent", "compose"]
+__all__ = ["beam_forces", "beam_tangent", "beam_forces_and_tangent", "beam_forces_and_blocks", "compose"]
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -269,6 +269,21 @@ def beam_forces_and_tangent(x: FloatArray, R: FloatArray, conn: IntArray, L0: Fl
             for r in range(12):
                 for c in range(12):
                     K[dofs[r], dofs[c]] += ke[r, c]
+
+
+@_jit
+def beam_forces_and_blocks(x: FloatArray, R: FloatArray, conn: IntArray, L0: FloatArray, CG: FloatArray,
+                           CK: FloatArray, F: FloatArray, blocks: FloatArray) -> None:  # pragma: no cover
+    """Add every element's elastic forces to ``F`` and write its 12 x 12 tangent to ``blocks[e]``
+    (for sparse assembly: `element_dof_pattern` gives the rows and columns)."""
+    f = np.empty(12)
+    Q, E, Rm, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((10, 3))
+    for e in range(conn.shape[0]):
+        i, j = conn[e, 0], conn[e, 1]
+        _element(x[i], x[j], R[i], R[j], L0[e], CG[e], CK[e], f, blocks[e], True, Q, E, Rm, w)
+        for c in range(6):
+            F[6 * i + c] += f[c]
+            F[6 * j + c] += f[6 + c]
 
 
 def beam_forces(x: FloatArray, R: FloatArray, conn: IntArray, L0: FloatArray, CG: FloatArray, CK: FloatArray,

@@ -22,6 +22,7 @@ in the 2D engine.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -32,6 +33,7 @@ from flexdyn.fem.frame3d import local_axes
 from flexdyn.model.flexible import (
     Anchor, AppliedTorque, CompliantCylinder, DistanceConstraint, FlexibleSystem, PrescribedAngle,
 )
+from flexdyn.nonlinear.integrator import DENSE_LIMIT
 from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d, kernels3d, sliders3d
 from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
 from flexdyn.nonlinear.spatial.rotations import cross_rows, hat, right_jacobian
@@ -225,6 +227,15 @@ class System3D:
         self._edofs_flat = self.edofs.ravel()
         rot = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3, 6)[None, :]
         self._rot_block_index = (rot[:, :, None] * self.n_tan + rot[:, None, :]).ravel()
+        # above the integrator's dense limit the tangents are assembled sparse (COO patterns of
+        # the element blocks and of the nodes' rotation blocks)
+        self.sparse = self.n_tan > DENSE_LIMIT
+        self._k_rows = np.repeat(self.edofs, 12, axis=1).ravel()
+        self._k_cols = np.tile(self.edofs, (1, 12)).ravel()
+        self._rot_rows = np.repeat(rot, 3, axis=1).ravel()
+        self._rot_cols = np.tile(rot, (1, 3)).ravel()
+        tr = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3)[None, :]
+        self._tr_index = tr.ravel()
 
     # ---- description helpers ------------------------------------------------------------
     def _anchor(self, a: Anchor, pc: ProblemCollector, owner: str) -> tuple[int | None, FloatArray]:
@@ -302,6 +313,12 @@ class System3D:
         ``q o exp(dq)``, ``T = blockdiag(I, Jr(dtheta_i))`` (a change of ``dq`` by ``d`` moves the
         configuration by ``T d`` in the right trivialisation)."""
         Jr = right_jacobian(dq.reshape(-1, 6)[:, 3:])  # (n_nodes, 3, 3)
+        if sp.issparse(A):
+            n = self.n_tan
+            T = sp.coo_matrix((np.concatenate((np.ones(3 * self.n_nodes), Jr.ravel())),
+                               (np.concatenate((self._tr_index, self._rot_rows)),
+                                np.concatenate((self._tr_index, self._rot_cols)))), shape=(n, n)).tocsr()
+            return A @ T
         out = A.copy()
         cols = out.reshape(A.shape[0], self.n_nodes, 6)
         rot = np.ascontiguousarray(np.swapaxes(cols[:, :, 3:], 0, 1))  # (n_nodes, rows, 3)
@@ -403,6 +420,9 @@ class System3D:
         if not tangent:
             return f.ravel(), None
         blocks = hat(W) @ self.node_inertia - hat(JW)
+        if self.sparse:
+            return f.ravel(), sp.coo_matrix((blocks.ravel(), (self._rot_rows, self._rot_cols)),
+                                            shape=(self.n_tan, self.n_tan)).tocsr()
         C = np.zeros(self.n_tan * self.n_tan)
         C[self._rot_block_index] = blocks.ravel()
         return f.ravel(), C.reshape(self.n_tan, self.n_tan)
@@ -467,17 +487,35 @@ class System3D:
             r += Fs
         if not tangent:
             return r, g, G, None, None
-        K = self.stiffness(q)
         assert Cg is not None
+        beta = self.model.rayleigh_beta
+        if self.sparse:  # CSR throughout (`flexdyn.nonlinear.integrator` factorises it sparse)
+            K = self._stiffness_sparse(q)
+            C = Cg
+            if alpha > 0:
+                C = C + alpha * self._mass_csr
+            if beta > 0:
+                C = C + beta * K
+            if Ks is not None and Cs is not None:
+                K, C = K + sp.csr_matrix(Ks), C + sp.csr_matrix(Cs)
+            return r, g, G, K, C
+        K = self.stiffness(q)
         C = Cg  # fresh arrays: updated in place (each dense n^2 operation costs ~0.3 ms at 400 DOFs)
         if alpha > 0:
             C += alpha * self.mass
-        if self.model.rayleigh_beta > 0:
-            C += self.model.rayleigh_beta * K
+        if beta > 0:
+            C += beta * K
         if Ks is not None and Cs is not None:
             K += Ks
             C += Cs
         return r, g, G, K, C
+
+    def _stiffness_sparse(self, q: Configuration) -> Any:
+        """`stiffness` in CSR form, from the element blocks (duplicates summed)."""
+        n = self.n_tan
+        blocks = np.empty((len(self.L0), 12, 12))
+        kernels3d.beam_forces_and_blocks(q.x, q.R, self.conn, self.L0, self.CG, self.CK, np.zeros(n), blocks)
+        return sp.coo_matrix((blocks.ravel(), (self._k_rows, self._k_cols)), shape=(n, n)).tocsr()
 
     def spring_forces(self, q: Configuration, v: FloatArray | None, t: float, *, tangent: bool = False
                       ) -> tuple[FloatArray, FloatArray | None, FloatArray | None, FloatArray]:
