@@ -32,6 +32,10 @@ than `CONTRACTION_LIMIT`, after a slow step, and before any retry. A step whose 
 iteration fails is retried as two half steps, down to ``max_halvings``; then a `SolverError`
 names the time, step, residual and the element or joint of the largest residual.
 
+The planar engine takes its steps in compiled batches (`BatchSteps`,
+`flexdyn.nonlinear.stepper2d`: the same step in numba, band storage and a banded LU); a step
+a batch cannot take comes back to `_step` here.
+
 The engines differ only through `StepProblem`: which DOFs are unknown (2D eliminates supports
 and prescribed angles, which ``impose`` sets; 3D keeps every DOF), how configurations are
 composed (``integrate``) and the tangent operator. `simulate_problem` (2D) and
@@ -441,11 +445,12 @@ def _step(
         if need_tangent:
             assert K is not None
             A: Any
-            if sp.issparse(K):  # a large planar model: assemble and factorise sparse
-                S = problem.mass_u_sparse + bp * K
+            if sp.issparse(K):  # a large model: assemble and factorise sparse
+                S = problem.mass_u_sparse + bp * problem.tangent_map(K, dq)
                 if C is not None:
                     S = S + gp * sp.csr_matrix(C)
-                A = sp.bmat([[S, sp.csr_matrix(G.T)], [sp.csr_matrix(G), None]], format="csc") if m else S.tocsc()
+                A = (sp.bmat([[S, sp.csr_matrix(G.T)], [sp.csr_matrix(problem.tangent_map(G, dq)), None]], format="csc")
+                     if m else S.tocsc())
             else:
                 A = np.zeros((nu + m, nu + m))
                 S = problem.mass_u + bp * problem.tangent_map(K, dq)
