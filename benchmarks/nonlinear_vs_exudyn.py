@@ -27,6 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _exudyn_common import exudyn_settings, timed  # noqa: E402
 from _mechanisms2d import (  # noqa: E402
     FourBar, SliderCrank, fourbar_flexdyn, slider_crank_flexdyn, slider_crank_initial_velocity,
 )
@@ -169,21 +170,9 @@ def exudyn_run(family: str, n_el: int, dt: float, *, modified_newton: bool = Fal
                                            storeInternal=True, writeToFile=False))
                for k in (0, len(nodes) // 2, len(nodes) - 1)]
     mbs.Assemble()
-    ss = exu.SimulationSettings()
-    n_steps = int(round(t_end / dt))
-    ss.timeIntegration.numberOfSteps = n_steps
-    ss.timeIntegration.endTime = t_end
-    ss.timeIntegration.generalizedAlpha.spectralRadius = RHO_INF
-    ss.timeIntegration.newton.useModifiedNewton = modified_newton
     # the four-bar starts at rest: Exudyn's relative residual test never passes on a round-off
     # residual (~1e-9 N on a 1e7 N axial stiffness), so an absolute floor is needed
-    ss.timeIntegration.newton.absoluteTolerance = ABS_TOL
-    ss.timeIntegration.verboseMode = 0
-    ss.show.computationTime = False
-    ss.show.statistics = False
-    ss.solution.file.write = False
-    ss.solution.sensors.writePeriod = dt
-    ss.linearSolver.solverType = exu.LinearSolverType.EXUdense
+    ss = exudyn_settings(exu, t_end=t_end, dt=dt, rho_inf=RHO_INF, modified_newton=modified_newton, abs_tol=ABS_TOL)
     exu.SolveDynamic(mbs, ss)
     data = [np.asarray(mbs.GetSensorStoredData(s)) for s in sensors]
     t = data[0][:, 0]
@@ -192,13 +181,6 @@ def exudyn_run(family: str, n_el: int, dt: float, *, modified_newton: bool = Fal
 
 
 SETTINGS = {"slider-crank": (16, 1e-5), "fourbar": (16, 2e-5)}
-
-
-def _timed(fn: Callable[[], Any]) -> tuple[tuple[float, float], Any]:
-    """(wall, CPU) seconds and the result; both codes run in this process, single-threaded."""
-    t0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return (time.perf_counter() - t0, time.process_time() - c0), out
 
 
 def family(name: str, repeats: int, quick: bool) -> None:
@@ -215,14 +197,14 @@ def family(name: str, repeats: int, quick: bool) -> None:
     t_fx, t_fxf, t_ex, t_exm = [], [], [], []
     out_fx = out_fxf = out_ex = out_exm = None
     for _ in range(repeats):  # interleaved: both codes see the same machine load
-        t, out_fx = _timed(lambda: flexdyn_run(name, n_el, dt))
+        t, out_fx = timed(lambda: flexdyn_run(name, n_el, dt))
         t_fx.append(t)
-        t, out_fxf = _timed(lambda: flexdyn_run(name, n_el, dt, reuse_steps=0))
+        t, out_fxf = timed(lambda: flexdyn_run(name, n_el, dt, reuse_steps=0))
         t_fxf.append(t)
         if have_exu:
-            t, out_ex = _timed(lambda: exudyn_run(name, n_el, dt))
+            t, out_ex = timed(lambda: exudyn_run(name, n_el, dt))
             t_ex.append(t)
-            t, out_exm = _timed(lambda: exudyn_run(name, n_el, dt, modified_newton=True))
+            t, out_exm = timed(lambda: exudyn_run(name, n_el, dt, modified_newton=True))
             t_exm.append(t)
     assert out_fx is not None
     tf, wf, info = out_fx

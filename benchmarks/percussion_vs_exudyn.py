@@ -25,17 +25,22 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from flexdyn.model.serial_loader import load_serial_arm
-from flexdyn.nonlinear.serial_arm import FlexibleSettings, build_flexible_model
-from flexdyn.nonlinear.spatial.rotations import log_so3
-from flexdyn.nonlinear.spatial.simulate3d import simulate
-from flexdyn.nonlinear.spatial.system3d import System3D
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _exudyn_common import exudyn_settings, timed  # noqa: E402
+
+from flexdyn.model.serial_loader import load_serial_arm  # noqa: E402
+from flexdyn.nonlinear.serial_arm import FlexibleSettings, build_flexible_model  # noqa: E402
+from flexdyn.nonlinear.spatial.rotations import log_so3  # noqa: E402
+from flexdyn.nonlinear.spatial.simulate3d import simulate  # noqa: E402
+from flexdyn.nonlinear.spatial.system3d import System3D  # noqa: E402
 
 try:
     import exudyn as exu
@@ -126,27 +131,11 @@ def exudyn_run(elements: tuple[int, ...], dt: float, *, sparse: bool) -> tuple[n
     sensor = mbs.AddSensor(ei.SensorNode(nodeNumber=nodes[tip], outputVariableType=exu.OutputVariableType.Position,
                                          storeInternal=True, writeToFile=False))
     mbs.Assemble()
-    ss = exu.SimulationSettings()
-    ss.timeIntegration.numberOfSteps = int(round(T_END / dt))
-    ss.timeIntegration.endTime = T_END
-    ss.timeIntegration.generalizedAlpha.spectralRadius = RHO_INF
-    ss.timeIntegration.newton.useModifiedNewton = True
-    ss.timeIntegration.newton.absoluteTolerance = EXU_ABS_TOL
-    ss.timeIntegration.verboseMode = 0
-    ss.show.computationTime = False
-    ss.show.statistics = False
-    ss.solution.file.write = False
-    ss.solution.sensors.writePeriod = dt
-    ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse if sparse else exu.LinearSolverType.EXUdense
+    ss = exudyn_settings(exu, t_end=T_END, dt=dt, rho_inf=RHO_INF, modified_newton=True, abs_tol=EXU_ABS_TOL,
+                         sparse=sparse)
     exu.SolveDynamic(mbs, ss)
     data = np.asarray(mbs.GetSensorStoredData(sensor))
     return data[:, 0], data[:, 1:4], {"user-function calls": float(calls[0])}
-
-
-def _timed(fn: Callable[[], Any]) -> tuple[tuple[float, float], Any]:
-    t0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return (time.perf_counter() - t0, time.process_time() - c0), out
 
 
 def tip_error(t: np.ndarray, tip: np.ndarray, t_ref: np.ndarray, tip_ref: np.ndarray) -> float:
@@ -194,10 +183,10 @@ def main() -> None:
         runs: dict[str, list[tuple[float, float]]] = {"flexdyn": [], "Exudyn": []}
         outs: dict[str, Any] = {}
         for _ in range(args.repeats):  # interleaved: both codes see the same machine load
-            t, outs["flexdyn"] = _timed(lambda: flexdyn_run(elements, dt))
+            t, outs["flexdyn"] = timed(lambda: flexdyn_run(elements, dt))
             runs["flexdyn"].append(t)
             if have_exu:
-                t, outs["Exudyn"] = _timed(lambda: exudyn_run(elements, dt, sparse=sparse))
+                t, outs["Exudyn"] = timed(lambda: exudyn_run(elements, dt, sparse=sparse))
                 runs["Exudyn"].append(t)
         med = {}
         for code, ts in runs.items():
