@@ -23,6 +23,7 @@ subset of the time grid, for export (ParaView) and animation (`flexdyn.post`).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -191,6 +192,11 @@ class SimulationResult:
         Solver counters.
     fields
         The deformed mesh on stored instants (`FieldHistory`), for flexible runs that keep it.
+    end_state
+        The elastic state at the last instant, part name -> `flexdyn.model.state_file.PartState`
+        (displacements and velocities per node, the state-file layout of the method's mesh), for
+        flexible runs; `flexdyn run` writes it as ``end_state.csv``, which a later run reads with
+        ``--state-file`` to continue. None for rigid runs.
     """
 
     method: str
@@ -200,6 +206,7 @@ class SimulationResult:
     meta: dict[str, Any] = field(default_factory=dict)
     stats: SolverStats = field(default_factory=SolverStats)
     fields: FieldHistory | None = None
+    end_state: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.time)

@@ -8,6 +8,8 @@ Writes into DIR (atomically: a failed run leaves any previous DIR untouched):
 ``summary.json``        the run in numbers (extremes, power balance, solver counters)
 ``end_effector_path.png`` and ``cylinder_forces.png``; ``deviation.png`` when the result has
                         the end effector's ``deviation:`` signal (flexible methods)
+``end_state.csv``       flexible methods: the elastic state at the last instant, in the
+                        initial-state file format (docs/model-format.md), for ``--state-file``
 
 Every model kind runs through `flexdyn.simulate` (`flexdyn.api`); this module only turns the
 command line into the method's options dataclass (`method_options`), calls it and writes files.
@@ -26,6 +28,7 @@ from flexdyn.api import KedOptions, NonlinearOptions, RigidOptions, load, option
 from flexdyn.errors import ModelError
 from flexdyn.post.field_outputs import DEFAULT_INSTANTS
 from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json
+from flexdyn.model.state_file import write_state_csv
 from flexdyn.model.mechanism import Mechanism
 from flexdyn.post.mechanism_plots import write_run_plots
 from flexdyn.post.nonlinear_plots import write_history_plots
@@ -186,6 +189,8 @@ def run(args: argparse.Namespace) -> int:
             if not args.no_plots:
                 write_history_plots(result, work)
         field_outputs(result, work, args, f"{model.name} / {result.meta['case']} ({args.method})")
+        if result.end_state is not None:  # the last instant, to continue from with --state-file
+            write_state_csv(work / "end_state.csv", dict(result.end_state))
     verdict = "" if result.stats.success else " (NOT converged: see the warning and summary.json)"
     print(f"flexdyn run: {model.name} / {result.meta['case']} ({args.method}): {len(result.time)} steps in "
           f"{result.stats.wall_time_s:.2f} s -> {args.out}{verdict}")

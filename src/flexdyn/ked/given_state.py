@@ -68,12 +68,17 @@ def read_ked_state(path: str | os.PathLike[str], structure: InstantaneousStructu
     return z, v
 
 
-def write_ked_state(path: str | os.PathLike[str], structure: InstantaneousStructure, z: FloatArray, zdot: FloatArray
-                    ) -> Path:
-    """Write the elastic state ``z``, ``zdot`` (n_dof,) (global axes, e.g. a run's last
-    instant ``run.z[-1]``, ``run.zdot[-1]``) as an initial-state file."""
+def ked_part_states(structure: InstantaneousStructure, z: FloatArray, zdot: FloatArray) -> dict[str, PartState]:
+    """The elastic state ``z``, ``zdot`` (n_dof,) (global axes) per part of the KED mesh."""
     out: dict[str, PartState] = {}
     for name, dofs in mesh_parts(structure).items():
         idx = np.asarray(dofs)[:, None] + np.arange(3)[None, :]
         out[name] = PartState(np.asarray(z)[idx].copy(), np.asarray(zdot)[idx].copy())
-    return write_state_csv(path, out)
+    return out
+
+
+def write_ked_state(path: str | os.PathLike[str], structure: InstantaneousStructure, z: FloatArray, zdot: FloatArray
+                    ) -> Path:
+    """Write the elastic state ``z``, ``zdot`` (n_dof,) (global axes, e.g. a run's last
+    instant ``run.z[-1]``, ``run.zdot[-1]``) as an initial-state file."""
+    return write_state_csv(path, ked_part_states(structure, z, zdot))

@@ -60,7 +60,7 @@ from scipy.interpolate import CubicSpline
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
 from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles
-from flexdyn.ked.given_state import read_ked_state
+from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
@@ -763,7 +763,8 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
     }
     cyl_forces = {c.name: signals[f"cylinder_force:{c.name}"] for c in mech.cylinders}
     mesh = ked_fields(run, paths, forces, el_vm, cyl_forces, every=field_every) if fields else None
-    return SimulationResult(method="ked", time=run.time, signals=signals, units=units, meta=meta, stats=run.stats, fields=mesh)
+    return SimulationResult(method="ked", time=run.time, signals=signals, units=units, meta=meta, stats=run.stats, fields=mesh,
+                            end_state=ked_part_states(st, run.z[-1], run.zdot[-1]))
 
 
 def point_deviations(run: KedRun) -> dict[str, FloatArray]:

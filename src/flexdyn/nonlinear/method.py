@@ -346,20 +346,27 @@ def apply_mechanism_state(system: Any, path: str, t_start: float) -> None:
     system.initial_velocity = rigid_velocity + np.asarray(system.initial_velocity, dtype=float)
 
 
+def mechanism_end_state(mechanism: Any, case: Any, t_end: float, q: FloatArray, v: FloatArray, *,
+                        flexible: str | Sequence[str] = "all") -> dict[str, Any]:
+    """The state ``(q, v)`` of a nonlinear mechanism run at ``t_end`` per part, as a case starting
+    at that time reads it: displacements from the rigid pose there, velocities relative to the
+    rigid motion there (the converted model at the end time)."""
+    from flexdyn.nonlinear.given_state import part_states
+
+    at_end = dataclasses.replace(case, t_start=t_end, t_end=t_end + case.dt, state_file=None)
+    _, system_end, _ = convert(mechanism, at_end, flexible=flexible)
+    # part_states measures from system_end's reference configuration: the rigid pose at t_end
+    return part_states(system_end, q, v - np.asarray(system_end.initial_velocity, dtype=float))
+
+
 def write_mechanism_state(path: str, mechanism: Any, case: Any, result: SimulationResult, *,
                           flexible: str | Sequence[str] = "all") -> Any:
     """Write the last instant of a nonlinear mechanism run (``result.meta["final_state"]``) as a
-    state file that a case starting at that time reads: displacements from the rigid pose there,
-    velocities relative to the rigid motion there (the converted model at the end time)."""
+    state file that a case starting at that time reads (`mechanism_end_state`)."""
     from flexdyn.model.state_file import write_state_csv
-    from flexdyn.nonlinear.given_state import part_states
 
-    t_end = float(result.time[-1])
-    at_end = dataclasses.replace(case, t_start=t_end, t_end=t_end + case.dt, state_file=None)
-    _, system_end, _ = convert(mechanism, at_end, flexible=flexible)
     q, v = (np.asarray(a, dtype=float) for a in result.meta["final_state"])
-    # part_states measures from system_end's reference configuration: the rigid pose at t_end
-    return write_state_csv(path, part_states(system_end, q, v - np.asarray(system_end.initial_velocity, dtype=float)))
+    return write_state_csv(path, mechanism_end_state(mechanism, case, float(result.time[-1]), q, v, flexible=flexible))
 
 
 def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, progress: bool = False
@@ -480,8 +487,10 @@ def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, p
                          "prescribed piston motion, the others rigid distance constraints"})
     if not math.isfinite(float(np.max(np.abs(signals[f"deviation:{case.end_effector}"])))):
         raise ModelError("nonlinear run produced non-finite positions")
+    q_end, v_end = meta["final_state"]
+    end_state = mechanism_end_state(mechanism, case, float(traj.time[-1]), q_end, v_end, flexible=flexible)
     return SimulationResult(method="nonlinear", time=traj.time, signals=signals, units=units, meta=meta, stats=traj.stats,
-                            fields=fields)
+                            fields=fields, end_state=end_state)
 
 
 def mechanism_fields(mechanism: Any, model: Any, system: Any, traj: Any, rigid_q: FloatArray, signals: dict[str, FloatArray]) -> Any:

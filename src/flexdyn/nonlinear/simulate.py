@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from flexdyn.fem.stress import section_stresses
 from flexdyn.nonlinear.fields import system_fields
+from flexdyn.nonlinear.given_state import part_states
 from flexdyn.model.flexible import AppliedTorque, FlexibleSystem, PrescribedAngle
 from flexdyn.nonlinear.integrator import Trajectory, simulate_problem
 from flexdyn.nonlinear.options import NonlinearOptions
@@ -224,7 +225,7 @@ def result_from_trajectory(model: FlexibleSystem, system: Any, traj: Trajectory)
         forces = {name: np.asarray(traj.lam)[:, row] for name, row in getattr(system, "distance_rows", {}).items()}
         fields = system_fields(model, system, q_hist, traj.time, sf_all, el_vm, cylinder_forces=forces)
     return SimulationResult(method="nonlinear", time=traj.time, signals=signals, units=units, meta=meta, stats=traj.stats,
-                            fields=fields)
+                            fields=fields, end_state=part_states(system, traj.q[-1], traj.v[-1]))
 
 
 def solve_static(

@@ -40,6 +40,7 @@ from flexdyn.nonlinear.simulate import cylinder_signals
 from flexdyn.nonlinear.spatial.integrator3d import Trajectory3D, integrate_system
 from flexdyn.nonlinear.spatial.system3d import Configuration, System3D, interpolate_stations
 from flexdyn.nonlinear.fields import system_fields
+from flexdyn.nonlinear.spatial.given_state3d import part_states_3d
 from flexdyn.results import SimulationResult
 
 FloatArray = NDArray[np.float64]
@@ -277,7 +278,7 @@ def result_from_trajectory(
         "formulation": "geometrically exact (Reissner-Simo) two-node beams, one-point integration",
     }
     return SimulationResult(method="nonlinear", time=traj.time, signals=signals, units=units, meta=meta,
-                            stats=traj.stats, fields=fields)
+                            stats=traj.stats, fields=fields, end_state=part_states_3d(system, traj.q[-1], traj.v[-1]))
 
 
 def natural_frequencies(
