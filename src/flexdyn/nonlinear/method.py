@@ -359,16 +359,6 @@ def mechanism_end_state(mechanism: Any, case: Any, t_end: float, q: FloatArray, 
     return part_states(system_end, q, v - np.asarray(system_end.initial_velocity, dtype=float))
 
 
-def write_mechanism_state(path: str, mechanism: Any, case: Any, result: SimulationResult, *,
-                          flexible: str | Sequence[str] = "all") -> Any:
-    """Write the last instant of a nonlinear mechanism run (``result.meta["final_state"]``) as a
-    state file that a case starting at that time reads (`mechanism_end_state`)."""
-    from flexdyn.model.state_file import write_state_csv
-
-    q, v = (np.asarray(a, dtype=float) for a in result.meta["final_state"])
-    return write_state_csv(path, mechanism_end_state(mechanism, case, float(result.time[-1]), q, v, flexible=flexible))
-
-
 def run(mechanism: Any, case: Any, options: NonlinearOptions | None = None, *, progress: bool = False
         ) -> SimulationResult:
     """Simulate ``case`` of ``mechanism`` on the nonlinear engine (see the module docstring).

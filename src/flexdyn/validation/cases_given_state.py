@@ -93,7 +93,8 @@ def given_initial_state() -> list[Check]:
         nl_whole = dataclasses.replace(mech, cases={**mech.cases, "first": _held(mech, 0.0, T_HALF, name="first"),
                                                     "second": _held(mech, T_HALF, 2 * T_HALF, str(d / "nl_mid.csv"), "second")})
         nl_first = method.run(nl_whole, nl_whole.case("first"), NonlinearOptions(initial_state="undeformed", **nl_opts))
-        method.write_mechanism_state(str(d / "nl_mid.csv"), nl_whole, nl_whole.case("first"), nl_first, flexible="cylinders")
+        assert nl_first.end_state is not None
+        write_state_csv(d / "nl_mid.csv", dict(nl_first.end_state))
         nl_second = method.run(nl_whole, nl_whole.case("second"), NonlinearOptions(**nl_opts))
         nl_one = method.run(mech, mech.case("holding"), NonlinearOptions(initial_state="undeformed", **nl_opts))
         for name, two, single, tol in (("KED", second, one, 1e-9), ("nonlinear", nl_second, nl_one, 1e-6)):
