@@ -14,8 +14,9 @@ The physics checks:
 
 import json
 import math
-from pathlib import Path
+import resource
 
+import numpy as np
 import pytest
 
 from flexdyn.studies import forging
@@ -26,7 +27,7 @@ COUPLING = 0.10
 
 @pytest.fixture(scope="module")
 def cases():  # type: ignore[no-untyped-def]
-    return forging.run_cases(forging.default_model(), quick=True, progress=False)
+    return forging.run_cases(forging.default_model(), quick=True, progress=False, workers=2)
 
 
 @pytest.fixture(scope="module")
@@ -76,10 +77,62 @@ def test_every_conclusion_gets_a_verdict_with_numbers(summary) -> None:  # type:
     assert found[0].holds is True  # cylinders dominate: FORGING.md's axial estimate, 3.2e9 vs 2.7e8 N/m
 
 
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """The quick study written twice: in this process (1 worker) and on 2 worker processes."""
+    out = {}
+    for workers in (1, 2):
+        folder = tmp_path_factory.mktemp(f"workers{workers}") / "forging"
+        children_cpu = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+        summary = forging.run_study(folder, quick=True, progress=False, workers=workers)
+        out[workers] = (folder, summary, resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - children_cpu)
+    return out
+
+
+def _numbers(tree, path=""):  # type: ignore[no-untyped-def]
+    """Every number of a summary.json tree as (path, value), booleans and strings included."""
+    if isinstance(tree, dict):
+        return [item for k, v in tree.items() for item in _numbers(v, f"{path}/{k}")]
+    if isinstance(tree, list):
+        return [item for i, v in enumerate(tree) for item in _numbers(v, f"{path}/{i}")]
+    return [(path, tree)]
+
+
 @pytest.mark.slow
-def test_study_writes_everything(tmp_path: Path) -> None:
-    out = tmp_path / "forging"
-    summary = forging.run_study(out, quick=True, progress=False)
+def test_parallel_cases_are_the_serial_ones_to_the_bit(cases) -> None:  # type: ignore[no-untyped-def]
+    serial = forging.run_cases(forging.default_model(), quick=True, progress=False, workers=1)
+    assert [c.label for c in serial] == [c.label for c in cases]
+    compared = 0
+    for one, two in zip(serial, cases):
+        assert set(one.ked) == set(two.ked)
+        for one_run, two_run in [(one.rigid, two.rigid)] + [(one.ked[k], two.ked[k]) for k in one.ked]:
+            assert one_run.signals.keys() == two_run.signals.keys()
+            for name, values in one_run.signals.items():
+                assert np.array_equal(values, two_run.signals[name], equal_nan=True), (one.label, name)
+                compared += values.size
+    assert compared > 10**6
+
+
+@pytest.mark.slow
+def test_parallel_study_is_the_serial_one_to_the_bit(written) -> None:  # type: ignore[no-untyped-def]
+    (serial, _, _), (parallel, _, children_cpu) = written[1], written[2]
+    # the cases did run in the worker processes: most of the study's ~10 s of CPU is theirs
+    assert children_cpu > 2.0
+    timings = {"/runtime_s", "/cross_check/nonlinear/runtime_s"}  # wall times: the only numbers allowed to differ
+    one, two = (dict(_numbers(json.loads((folder / "summary.json").read_text()))) for folder in (serial, parallel))
+    assert set(one) == set(two)
+    assert len(one) > 200
+    differ = [(k, one[k], two[k]) for k in one if k not in timings and not (one[k] == two[k] or (one[k] != one[k] and two[k] != two[k]))]
+    assert differ == []
+    tables = sorted(p.name for p in serial.glob("results_*.csv"))
+    assert len(tables) == 7 and tables == sorted(p.name for p in parallel.glob("results_*.csv"))
+    for name in tables:
+        assert (serial / name).read_bytes() == (parallel / name).read_bytes(), name
+
+
+@pytest.mark.slow
+def test_study_writes_everything(written) -> None:  # type: ignore[no-untyped-def]
+    out, summary, _ = written[1]
     names = {p.name for p in out.iterdir()}
     for required in (
         "fig5_trajectory_by_member.png",

@@ -96,3 +96,57 @@ def test_results_follow_the_umask(tmp_path) -> None:
         assert (folder / "summary.json").stat().st_mode & 0o777 == 0o600
     finally:
         os.umask(previous)
+
+
+def _children(pid: int) -> set[int]:
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        found |= {int(c) for c in (task / "children").read_text().split()}
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """Running, not a zombie waiting to be reaped (a dead orphan is reaped by init)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux's /proc to see the workers")
+@pytest.mark.parametrize(("group", "signum", "code", "word"), [(True, signal.SIGINT, 130, "interrupted"),
+                                                               (False, signal.SIGTERM, 143, "terminated")])
+def test_signal_stops_the_parallel_study_and_its_workers(tmp_path, group, signum, code, word) -> None:
+    # Ctrl-C reaches the whole foreground process group (the study and its workers), `kill PID`
+    # the study alone: either way the study must end its workers, write nothing and keep the
+    # previous results; the study's computing part lasts seconds, so the signal lands inside it
+    out = tmp_path / "out"
+    with atomic_output_dir(out) as work:
+        atomic_write_text(work / "summary.json", '{"previous": true}\n')
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    cmd = [sys.executable, "-m", "flexdyn.cli.main", "study", "forging", "--quick", "--workers", "2", "--out", str(out)]
+    process = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=_default_sigint, start_new_session=True)
+    try:
+        end = time.monotonic() + 120.0
+        workers: set[int] = set()
+        while len(workers) < 2 and time.monotonic() < end and process.poll() is None:
+            workers = _children(process.pid)
+            time.sleep(0.01)
+        assert len(workers) == 2, f"the study did not start 2 workers (exit {process.poll()})"
+        time.sleep(0.5)  # into their work
+        sent = time.monotonic()
+        os.killpg(process.pid, signum) if group else process.send_signal(signum)
+        _, err = process.communicate(timeout=60)
+        took = time.monotonic() - sent
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == code, err
+    assert "Traceback" not in err and word in err, err
+    # ~0.1 s when the machine is idle; the bound leaves room for a loaded machine, not for a hang
+    assert took < 10.0, f"the study took {took:.1f} s to stop"
+    assert not [pid for pid in workers if _alive(pid)], "a worker outlived the study"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before

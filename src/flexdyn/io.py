@@ -170,7 +170,7 @@ def remove_partial_outputs() -> None:
 
 
 @contextmanager
-def _signals_held() -> Iterator[None]:
+def signals_held() -> Iterator[None]:
     """Hold SIGINT and SIGTERM for the block: they are delivered (and raise) when it ends.
 
     Only the main thread receives Python signal handlers, so elsewhere this is a no-op.
@@ -200,7 +200,7 @@ def atomic_output_dir(
     target.parent.mkdir(parents=True, exist_ok=True)
     work: Path | None = None
     try:
-        with _signals_held():  # the folder exists only once `work` names it
+        with signals_held():  # the folder exists only once `work` names it
             work = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
             _LIVE_PARTIALS.add(work)
         os.chmod(work, 0o777 & ~_umask())  # as a folder made by mkdir, not mkdtemp's 0700
@@ -212,7 +212,7 @@ def atomic_output_dir(
             shutil.rmtree(work, ignore_errors=True)
             _LIVE_PARTIALS.discard(work)
         raise
-    with _signals_held():  # between the renames neither the old nor the new results are in place
+    with signals_held():  # between the renames neither the old nor the new results are in place
         old = None
         if target.exists():
             old = target.parent / f".{target.name}.old-{os.getpid()}"

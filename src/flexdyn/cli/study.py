@@ -25,8 +25,21 @@ def add_parser(sub: Any) -> None:
     p.add_argument("name", choices=sorted(studies), help="which study")
     p.add_argument("--out", type=Path, default=None, help="output directory (default: out/<name>)")
     p.add_argument("--quick", action="store_true", help="reduced resolution, for a fast look")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="worker processes for the study's independent runs (default: one per usable core; "
+                        "1: all in this process); the results do not depend on it (forging study)")
     add_field_arguments(p)
     p.set_defaults(handler=run)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {value}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,6 +54,10 @@ def run(args: argparse.Namespace) -> int:
             raise ModelError(f"--vtk / --animate: study '{args.name}' has no mesh outputs (the forging and percussion studies have)")
         extra["mesh"] = {"vtk": args.vtk, "animate": args.animate, "magnification": args.magnification,
                          "max_instants": args.frames}
+    if args.workers is not None:
+        if "workers" not in inspect.signature(module.run_study).parameters:
+            raise ModelError(f"--workers: study '{args.name}' runs in one process (the forging study has workers)")
+        extra["workers"] = args.workers
     summary = module.run_study(out, quick=args.quick, **extra)
     elapsed = time.perf_counter() - start
     print(f"flexdyn study {args.name}: wrote {out} in {elapsed:.1f} s", file=sys.stderr)

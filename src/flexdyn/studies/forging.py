@@ -40,6 +40,7 @@ from flexdyn.progress import progress_bar
 from flexdyn.results import SimulationResult
 from flexdyn.rigid.dense_output import resample_motion
 from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion, to_result
+from flexdyn.studies.parallel import Work, worker_pool
 
 STUDY_NAME = "forging"
 
@@ -112,34 +113,90 @@ def _ked_variants(mechanism: Mechanism, case: str, motion: RigidMotion, *, undef
     return runs
 
 
-def run_cases(mechanism: Mechanism, *, quick: bool = False, progress: bool = True) -> list[CaseRuns]:
-    """Solve every case of the study (rigid once per case, then the KED variants)."""
-    n_intervals = 50 if quick else RIGID_INTERVALS
-    rate = 15.0 if quick else SAMPLES_PER_SECOND
-    specs: list[tuple[str, float | None, str | None, LoadCase]] = [
-        ("lifting", tau, None, lifting_case(mechanism, tau, n_intervals)) for tau in TAUS_S
-    ] + [("leaning", None, pos, leaning_case(mechanism, pos, n_intervals)) for pos in POSITIONS]
-    # the study's cases join the model's own, so that every solver can find them by name
-    mechanism = dataclasses.replace(mechanism, cases={**mechanism.cases, **{s[3].name: s[3] for s in specs}})
-    out: list[CaseRuns] = []
-    with progress_bar(len(specs), "forging study", unit="case", enabled=progress) as advance:
-        for kind, tau, position, case in specs:
-            coarse = solve_rigid_motion(mechanism, case.name)
-            n_out = max(n_intervals, int(np.ceil(rate * (case.t_end - case.t_start))))
-            motion = resample_motion(coarse, np.linspace(case.t_start, case.t_end, n_out + 1))
-            runs = CaseRuns(
-                kind=kind,
-                label=case.name.replace(".", "p"),
-                duration_s=case.t_end - case.t_start,
-                tau_s=tau,
-                position=position,
-                rigid=to_result(motion),
-            )
-            runs.ked = _ked_variants(mechanism, case.name, motion, undeformed=kind == "lifting",
-                                     mesh=kind == "lifting" and tau == min(TAUS_S))
-            out.append(runs)
-            advance()
-    return out
+@dataclasses.dataclass(frozen=True, slots=True)
+class CaseSpec:
+    """One case of the study: a lift (``tau``) or a leaning position, and its load case."""
+
+    kind: str  # "lifting" or "leaning"
+    tau: float | None
+    position: str | None
+    case: LoadCase
+
+
+#: wall time of each case (rigid + every KED variant) and of the second opinion, s: the order in
+#: which the pool starts them, longest first (measured serially on main at d43f1f4, 08:37 UTC,
+#: load ~1; the undeformed-start runs make the lifts' cost grow slower than their duration).
+#: Only the order matters; a case not listed goes by its duration.
+EXPECTED_COST_S = {"lifting_tau20": 1.0, "lifting_tau50": 1.9, "lifting_tau100": 2.1, "lifting_tau200": 2.0,
+                   "leaning_lowest": 0.45, "leaning_middle": 0.45, "leaning_highest": 0.45, "second_opinion": 1.3}
+
+
+def _resolution(quick: bool) -> tuple[int, float]:
+    """Rigid intervals per case and KED samples per second."""
+    return (50, 15.0) if quick else (RIGID_INTERVALS, SAMPLES_PER_SECOND)
+
+
+def study_cases(mechanism: Mechanism, *, quick: bool = False) -> tuple[Mechanism, list[CaseSpec]]:
+    """The study's seven cases, and the mechanism with them among its own cases (so that every
+    solver finds them by name)."""
+    n_intervals, _ = _resolution(quick)
+    specs = [CaseSpec("lifting", tau, None, lifting_case(mechanism, tau, n_intervals)) for tau in TAUS_S]
+    specs += [CaseSpec("leaning", None, pos, leaning_case(mechanism, pos, n_intervals)) for pos in POSITIONS]
+    mechanism = dataclasses.replace(mechanism, cases={**mechanism.cases, **{s.case.name: s.case for s in specs}})
+    return mechanism, specs
+
+
+def solve_case(mechanism: Mechanism, spec: CaseSpec, quick: bool = False) -> CaseRuns:
+    """One case: its rigid motion, then its KED variants (which share one cache: they stay together)."""
+    n_intervals, rate = _resolution(quick)
+    case = spec.case
+    coarse = solve_rigid_motion(mechanism, case.name)
+    n_out = max(n_intervals, int(np.ceil(rate * (case.t_end - case.t_start))))
+    motion = resample_motion(coarse, np.linspace(case.t_start, case.t_end, n_out + 1))
+    runs = CaseRuns(
+        kind=spec.kind,
+        label=case.name.replace(".", "p"),
+        duration_s=case.t_end - case.t_start,
+        tau_s=spec.tau,
+        position=spec.position,
+        rigid=to_result(motion),
+    )
+    runs.ked = _ked_variants(mechanism, case.name, motion, undeformed=spec.kind == "lifting",
+                             mesh=spec.kind == "lifting" and spec.tau == min(TAUS_S))
+    return runs
+
+
+def _cost(name: str, duration_s: float) -> float:
+    return EXPECTED_COST_S.get(name, duration_s / 100.0)
+
+
+def study_work(mechanism: Mechanism, *, quick: bool, second_opinion: bool) -> list[Work[Any]]:
+    """The study's independent pieces: each case, and (``second_opinion``) the nonlinear lift."""
+    from flexdyn.studies.forging_cross_check import TAU_S, nonlinear_opinion
+
+    with_cases, specs = study_cases(mechanism, quick=quick)
+    work: list[Work[Any]] = [Work(name=s.case.name, fn=solve_case, args=(with_cases, s, quick),
+                                  cost=_cost(s.case.name, s.case.t_end - s.case.t_start)) for s in specs]
+    if second_opinion:
+        lift = lifting_case(mechanism, TAU_S, _resolution(quick)[0])
+        work.append(Work(name="second_opinion", fn=nonlinear_opinion, args=(mechanism, lift),
+                         cost=_cost("second_opinion", TAU_S)))
+    return work
+
+
+def _run_study_work(work: list[Work[Any]], *, workers: int | None, progress: bool) -> list[Any]:
+    with worker_pool(workers, len(work)) as pool:  # the workers start before the bar's thread
+        with progress_bar(len(work), "forging study", unit="run", enabled=progress) as advance:
+            return pool.run(work, on_done=lambda _name: advance())
+
+
+def run_cases(mechanism: Mechanism, *, quick: bool = False, progress: bool = True,
+              workers: int | None = None) -> list[CaseRuns]:
+    """Solve every case of the study (rigid once per case, then the KED variants), the cases on
+    ``workers`` processes (`flexdyn.studies.parallel`; ``None``: one per usable core; 1: a plain
+    loop in this process). The results do not depend on ``workers``."""
+    work = study_work(mechanism, quick=quick, second_opinion=False)
+    return _run_study_work(work, workers=workers, progress=progress)
 
 
 # ---- metrics ---------------------------------------------------------------------------------
@@ -273,31 +330,42 @@ def write_case_csv(path: Path, case: CaseRuns) -> None:
 # ---- driver ----------------------------------------------------------------------------------
 
 
-def second_opinion(mechanism: Mechanism, cases: list[CaseRuns], *, quick: bool) -> dict[str, Any]:
-    """The tau = 20 s lift on the nonlinear method beside KED (`flexdyn.studies.forging_cross_check`)."""
-    from flexdyn.studies.forging_cross_check import TAU_S, cross_check
+def compute(mechanism: Mechanism, *, quick: bool = False, progress: bool = True,
+            workers: int | None = None) -> tuple[list[CaseRuns], dict[str, Any]]:
+    """The study's computing part: every case (`run_cases`) and the second opinion, the tau = 20 s
+    lift on the nonlinear method beside KED (`flexdyn.studies.forging_cross_check`), all on
+    ``workers`` processes (the nonlinear run needs no KED result; only the comparison does)."""
+    from flexdyn.studies.forging_cross_check import TAU_S, compare_with_ked
 
+    *cases, (nonlinear, nonlinear_s) = _run_study_work(study_work(mechanism, quick=quick, second_opinion=True),
+                                                       workers=workers, progress=progress)
     lift = next(c for c in cases if c.kind == "lifting" and c.tau_s == TAU_S)
-    case = lifting_case(mechanism, TAU_S, 50 if quick else RIGID_INTERVALS)
-    return cross_check(mechanism, case, lift.ked["all"], point=TONG, quick=quick)
+    cross = compare_with_ked(lifting_case(mechanism, TAU_S, _resolution(quick)[0]), lift.ked["all"], nonlinear,
+                             nonlinear_s, point=TONG, quick=quick)
+    return cases, cross
 
 
 def run_study(out_dir: Path, *, quick: bool = False, model: Path | None = None, progress: bool = True,
-              mesh: dict[str, Any] | None = None) -> dict[str, Any]:
+              mesh: dict[str, Any] | None = None, workers: int | None = None) -> dict[str, Any]:
     """Run the whole study and write its figures, tables, summary and report into ``out_dir``.
 
     The directory is replaced atomically: a failed run leaves any previous results untouched.
     ``mesh``: keywords of `flexdyn.post.field_outputs.write_field_outputs` (``vtk``, ``animate``,
     ``magnification``, ``max_instants``) for the fastest lift, all flexible, into
-    ``<out_dir>/mesh_<case>/`` (``flexdyn study forging --vtk --animate``).
+    ``<out_dir>/mesh_<case>/`` (``flexdyn study forging --vtk --animate``). ``workers``: processes
+    for the seven cases and the second opinion's nonlinear run (see `run_cases`).
     """
     from flexdyn.post import forging_plots as plots
+    from flexdyn.studies.forging_cross_check import TAU_S, compare_with_ked
     from flexdyn.studies.forging_report import render_report
 
     start = time.perf_counter()
     mechanism = load_mechanism(model) if model is not None else default_model()
-    cases = run_cases(mechanism, quick=quick, progress=progress)
-    cross = second_opinion(mechanism, cases, quick=quick)
+    *cases, (nonlinear, nonlinear_s) = _run_study_work(study_work(mechanism, quick=quick, second_opinion=True),
+                                                       workers=workers, progress=progress)
+    lift = next(c for c in cases if c.kind == "lifting" and c.tau_s == TAU_S)
+    cross = compare_with_ked(lifting_case(mechanism, TAU_S, _resolution(quick)[0]), lift.ked["all"], nonlinear,
+                             nonlinear_s, point=TONG, quick=quick)
     runtime = time.perf_counter() - start
     summary = summarize(cases, runtime)
     summary["cross_check"] = cross

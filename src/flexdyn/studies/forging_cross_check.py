@@ -75,15 +75,27 @@ def explained_difference(f_ked: float, f_nonlinear: float, dt_out: float, h: flo
     }
 
 
-def cross_check(mechanism: Mechanism, case: LoadCase, ked_all: SimulationResult, *, point: str = "A",
-                quick: bool = False, progress: bool = False) -> dict[str, Any]:
-    """``{"tau_s", "ked": {...}, "nonlinear": {...}, "difference_percent": {...}, ...}`` for the
-    lift ``case`` (tau = 20 s); ``ked_all`` is the study's KED run with every part flexible."""
+def nonlinear_opinion(mechanism: Mechanism, case: LoadCase, *, quick: bool = False,
+                      progress: bool = False) -> tuple[SimulationResult, float]:
+    """The second opinion's simulation: the lift ``case`` on the nonlinear method at the study's
+    resolution (``quick``: the reduced one), with its wall time in s. Needs no KED result, so a
+    study may run it beside its KED runs (`compare_with_ked` then puts the two side by side)."""
     start = time.perf_counter()
-    substeps = 2 if quick else NONLINEAR_SUBSTEPS
-    nl = nonlinear_lift(mechanism, case, substeps=substeps, output_step=1 / 15 if quick else OUTPUT_STEP_S,
+    nl = nonlinear_lift(mechanism, case, substeps=_substeps(quick), output_step=1 / 15 if quick else OUTPUT_STEP_S,
                         progress=progress)
-    runtime = time.perf_counter() - start
+    return nl, time.perf_counter() - start
+
+
+def _substeps(quick: bool) -> int:
+    return 2 if quick else NONLINEAR_SUBSTEPS
+
+
+def compare_with_ked(case: LoadCase, ked_all: SimulationResult, nl: SimulationResult, runtime_s: float, *,
+                     point: str = "A", quick: bool = False) -> dict[str, Any]:
+    """``{"tau_s", "ked": {...}, "nonlinear": {...}, "difference_percent": {...}, ...}`` for the
+    lift ``case``: KED's run with every part flexible ``ked_all`` beside the nonlinear run ``nl``
+    of `nonlinear_opinion` (which took ``runtime_s``)."""
+    substeps = _substeps(quick)
     ked_m, nl_m = _metrics(ked_all, point), _metrics(nl, point)
     ked_m["frequency_1_hz"] = float(ked_all["frequency:1"][0])
     nl_m["frequency_1_hz"] = float(nl.meta["frequency_1_hz_start"])
@@ -98,12 +110,20 @@ def cross_check(mechanism: Mechanism, case: LoadCase, ked_all: SimulationResult,
     return {
         "tau_s": float(case.drivers["c1"].duration) if hasattr(case.drivers["c1"], "duration") else TAU_S,
         "ked": ked_m,
-        "nonlinear": {**nl_m, "step_s": h, "output_step_s": dt_out, "runtime_s": runtime},
+        "nonlinear": {**nl_m, "step_s": h, "output_step_s": dt_out, "runtime_s": runtime_s},
         "difference_percent": diff,
         "explained_dynamic_difference_percent": explained,
         "explained_by": by,
         "agree": bool(abs(diff["static_sag_mm"]) <= 2.0 and abs(diff["max_dynamic_dev_mm"]) <= explained),
     }
+
+
+def cross_check(mechanism: Mechanism, case: LoadCase, ked_all: SimulationResult, *, point: str = "A",
+                quick: bool = False, progress: bool = False) -> dict[str, Any]:
+    """`nonlinear_opinion` of the lift ``case`` (tau = 20 s), then `compare_with_ked` with
+    ``ked_all``, the study's KED run with every part flexible."""
+    nl, runtime = nonlinear_opinion(mechanism, case, quick=quick, progress=progress)
+    return compare_with_ked(case, ked_all, nl, runtime, point=point, quick=quick)
 
 
 def render_cross_check(cc: dict[str, Any]) -> str:
@@ -148,4 +168,5 @@ def render_cross_check(cc: dict[str, Any]) -> str:
     )
 
 
-__all__ = ["cross_check", "explained_difference", "render_cross_check", "nonlinear_lift", "TAU_S", "NONLINEAR_SUBSTEPS"]
+__all__ = ["compare_with_ked", "cross_check", "explained_difference", "render_cross_check", "nonlinear_lift",
+           "nonlinear_opinion", "TAU_S", "NONLINEAR_SUBSTEPS"]
