@@ -104,10 +104,11 @@ def _every_constraint() -> FlexibleSystem:
                                a=Anchor(body="arm", offset=(0.02, 0.07)), length=Sine(offset=0.45, amplitude=0.01, omega=4.0)),
             DistanceConstraint(name="d2", b=Anchor(body="shoe", offset=(0.02, 0.01)), ground_point=(-0.4, -0.5)),
         ),
+        # the guides pass through b in the reference pose (checked when the system is built)
         sliders=(
             SliderConstraint(name="s1", b=Anchor(body="shoe", offset=(0.01, -0.03)), a=Anchor(body="arm"),
-                             point=(0.05, -0.1), direction=(0.3, -1.0), position=Sine(amplitude=0.02, omega=3.0)),
-            SliderConstraint(name="s2", b=Anchor(body="block", offset=(-0.02, 0.03)), point=(0.0, 0.43),
+                             point=(0.012945044, -0.328851791), direction=(0.3, -1.0), position=Sine(amplitude=0.02, omega=3.0)),
+            SliderConstraint(name="s2", b=Anchor(body="block", offset=(-0.02, 0.03)), point=(0.486358748, 0.433375384),
                              direction=(1.0, 0.1)),
         ),
     )
@@ -152,7 +153,7 @@ def test_constraint_jacobian_and_hessian_match_finite_differences() -> None:
     assert abs(g[s.distance_rows["d1"]] - d1) <= 1e-15
     row_s2 = s.sliders[1][-1]
     n = np.array([-0.1, 1.0]) / math.hypot(1.0, 0.1)
-    assert abs(g[row_s2] - float(n @ (pos("block", (-0.02, 0.03)) - [0.0, 0.43]))) <= 1e-15
+    assert abs(g[row_s2] - float(n @ (pos("block", (-0.02, 0.03)) - [0.486358748, 0.433375384]))) <= 1e-15
     assert abs(g[row_s2 + 1] - (q[3 * s.body_node["block"] + 2] + 0.2)) <= 1e-15
 
 

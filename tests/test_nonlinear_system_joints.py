@@ -83,3 +83,18 @@ def test_static_start_of_a_system_file_stays_at_rest() -> None:
     assert np.abs(static - static[0]).max() < 1e-12
     swing = simulate(model, t_end=0.05, dt=1e-3)["point:tip"][:, 1]
     assert swing[0] == 0.0 and swing.min() < 1.9 * static[0]
+
+
+def test_a_2d_slider_off_its_guide_is_named_with_its_distance() -> None:
+    """b must lie on the guide in the file's pose (the rows would snap it there at the start):
+    10 mm off is refused with the slider, the point and the distance; a coordinate rounded to
+    1e-9 m (within ON_GUIDE_TOL = 1e-6 of the 1 m length scale) is accepted."""
+    data = copy.deepcopy(CART)
+    data["sliders"]["guide"]["point"] = [0, 0.01]
+    model, _ = flexible_system_from_dict(data)
+    with pytest.raises(ModelError, match=r"slider 'guide'.*0\.01 m off its guide.*tolerance 1e-06 of 1 m"):
+        simulate(model, t_end=0.01, dt=1e-3)
+    data["sliders"]["guide"]["point"] = [0, 1e-9]
+    model, _ = flexible_system_from_dict(data)
+    r = simulate(model, t_end=0.01, dt=1e-3)
+    assert np.isfinite(r["slider_force:guide"]).all()

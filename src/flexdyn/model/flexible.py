@@ -343,6 +343,12 @@ class CompliantCylinder:
         return float(np.asarray(k).reshape(-1)[0])
 
 
+#: a slider's point must lie on its guide in the reference pose, within this fraction of the
+#: model's length scale (a file gives coordinates to a few digits; 1e-6 of the longest beam
+#: admits that rounding yet catches a wrong point, which the rows would snap at the start)
+ON_GUIDE_TOL = 1e-6
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SliderConstraint:
     """A prismatic joint (2D and 3D): the point ``b`` stays on a guide line and ``b`` does not

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from flexdyn.errors import ModelError, ProblemCollector
 from flexdyn.nonlinear import beam2d, kernels2d
-from flexdyn.model.flexible import Anchor, AppliedTorque, FlexibleSystem, PrescribedAngle
+from flexdyn.model.flexible import ON_GUIDE_TOL, Anchor, AppliedTorque, FlexibleSystem, PrescribedAngle
 from flexdyn.model.signals import Signal
 
 FloatArray = NDArray[np.float64]
@@ -207,11 +207,19 @@ class System2D:
         self.sliders: list[tuple[str, int, tuple[float, float], int, np.ndarray, np.ndarray, float, int]] = []
         # driven sliders: (slider index, row, guide direction in a's frame, start offset along it, signal)
         self.slider_drives: list[tuple[int, int, np.ndarray, float, Signal]] = []
+        length_scale = max([b.length for b in model.beams] + [1.0])
         for sc in model.sliders:
             nb, db = self.anchor(sc.b)
             axis0 = np.asarray(sc.direction, dtype=float) / math.hypot(*sc.direction)
             n0 = np.array([-axis0[1], axis0[0]])
             guide_pt = np.asarray(sc.point, dtype=float)
+            pb0 = self._point0(nb, db)
+            off_guide = abs(float(n0 @ (pb0 - guide_pt)))
+            if off_guide > ON_GUIDE_TOL * length_scale:
+                pc.add(f"slider '{sc.name}': point b = {np.round(pb0, 9).tolist()} m lies {off_guide:.6g} m off its guide "
+                       f"(through point = {list(sc.point)} m along direction = {np.round(axis0, 9).tolist()}); b must "
+                       f"lie on the guide in the reference pose (tolerance {ON_GUIDE_TOL:g} of {length_scale:g} m)")
+                continue
             if sc.a is None:
                 na = -1
                 d_guide, n_local, e_local, th_a0 = guide_pt, n0, axis0, 0.0
@@ -246,8 +254,7 @@ class System2D:
         self._q_fixed = self.initial_state()[0][self.fixed_dofs]
         self._free_mask = np.zeros(n, dtype=bool)
         self._free_mask[self.free] = True
-        L = max([b.length for b in model.beams] + [1.0])
-        self.dof_scale = np.tile([L, L, 1.0], self.n_nodes)
+        self.dof_scale = np.tile([length_scale, length_scale, 1.0], self.n_nodes)
         self._loads = []
         for ld in model.loads:
             node, off = self.anchor(ld.at)

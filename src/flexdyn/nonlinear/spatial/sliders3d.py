@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.errors import ProblemCollector
-from flexdyn.model.flexible import Anchor, SliderConstraint
+from flexdyn.model.flexible import ON_GUIDE_TOL, Anchor, SliderConstraint
 from flexdyn.model.signals import Signal
 from flexdyn.nonlinear.spatial.joints3d import normal_pair
 from flexdyn.nonlinear.spatial.rotations import left_jacobian_inv, log_so3, right_jacobian_inv
@@ -35,10 +35,6 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["Slider3D", "make_slider", "slider_rows", "ON_GUIDE_TOL"]
 
-#: the slider's point must lie on its guide in the reference pose, within this fraction of the
-#: model's length scale (a file gives coordinates to a few digits; 1e-6 of the longest beam
-#: admits that rounding yet catches a wrong point, which the rows would snap at the start)
-ON_GUIDE_TOL = 1e-6
 
 
 @dataclass(slots=True, kw_only=True)
