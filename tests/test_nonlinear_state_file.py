@@ -124,3 +124,22 @@ def test_state_file_is_refused_where_it_does_not_apply(tmp_path):
 
     with pytest.raises(ModelError, match="state_file = 'x.csv' does not apply to 3D models"):
         NonlinearOptions(state_file="x.csv").start(("undeformed", "static"), "undeformed", "3D models")
+
+
+def test_given_velocities_must_move_with_the_joints(tmp_path):
+    # a cart on a free horizontal slider: along the guide any speed is a valid start (and the cart
+    # keeps it: no force acts along x); across it, 1 % of the speed breaks the slider's rows
+    from flexdyn.model.nonlinear_loader import flexible_system_from_dict
+
+    model, _ = flexible_system_from_dict({
+        "system": {"name": "cart", "dim": 2, "gravity": [0, -9.81]},
+        "bodies": {"cart": {"mass": "50 kg", "inertia": "2 kg m^2", "position": [0, 0]}},
+        "sliders": {"guide": {"b": "cart", "point": [0, 0], "direction": [1, 0]}},
+        "simulation": {"t_end": "0.1 s", "dt": "1 ms"},
+    })
+    along = _write(tmp_path / "along.csv", ["cart,0,0,0,0,1,0,0"])
+    _, traj = simulate_trajectory(model, t_end=0.1, dt=1e-3, state_file=along)
+    assert np.asarray(traj.q)[-1, 0] == pytest.approx(0.1, rel=1e-9)
+    across = _write(tmp_path / "across.csv", ["cart,0,0,0,0,1,0.01,0"])
+    with pytest.raises(ModelError, match=r"across.csv.*velocities break slider 'guide'.*rate is 0.01 .*above 0.001"):
+        simulate_trajectory(model, t_end=0.1, dt=1e-3, state_file=across)

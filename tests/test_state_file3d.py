@@ -103,6 +103,15 @@ def test_bad_3d_state_files_and_keys_are_named(tmp_path: Path) -> None:
     moved.write_text("\n".join(lines) + "\n")
     with pytest.raises(ModelError, match="do not close joint 'root'"):
         flexdyn.simulate(flexdyn.load(plain), method="nonlinear", progress=False, state_file=str(moved))
+    moving = tmp_path / "moving.csv"
+    _static_state_file(plain, moving)
+    lines = moving.read_text().splitlines()
+    cells = lines[1].split(",")
+    cells[8] = "0.01"  # the clamped root moving at 1 cm/s along x (the tip's 5 cm/s is the speed scale)
+    lines[1] = ",".join(cells)
+    moving.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ModelError, match=r"moving.csv.*velocities break joint 'root'.*above 0.001"):
+        flexdyn.simulate(flexdyn.load(plain), method="nonlinear", progress=False, state_file=str(moving))
 
 
 ARM = """

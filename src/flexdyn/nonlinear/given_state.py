@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,12 @@ FloatArray = NDArray[np.float64]
 # a state a run wrote closes its joints to Newton's tolerance (1e-8 of the longest beam by
 # default); 1e-6 of it admits rounding in hand-made files yet catches a mistaken row
 CLOSURE_TOL = 1e-6
+# a run's velocities meet the joints' rate rows only to the index-3 scheme's O(h^2): measured
+# 0.04 (h omega)^2 of the speed scale (slider-crank, 5e-7 at h omega = 4e-3), so <= 4e-4 at the
+# engine's limit of 0.1 rad per step; 1e-3 admits every written state and still refuses a
+# velocity that breaks a joint by 0.1 % of the motion's speed (the first step would snap it back
+# through an impulse in the joint forces)
+VELOCITY_CLOSURE_TOL = 1e-3
 # supports are imposed exactly in every run, so a written state has 0 there up to float rounding
 SUPPORT_TOL = 1e-9
 _NAMES = ("ux", "uy", "rz")
@@ -41,9 +48,12 @@ def reference_configuration(system: Any) -> FloatArray:
     return np.asarray(System2D(system.model).initial_state()[0], dtype=float)
 
 
-def apply_state_file(system: Any, path: str | os.PathLike[str], t: float = 0.0) -> None:
+def apply_state_file(system: Any, path: str | os.PathLike[str], t: float = 0.0,
+                     base_velocity: FloatArray | None = None) -> None:
     """Make the file's state the start of ``system`` (a `System2D`): sets its start configuration
-    and ``initial_velocity`` (the joints' closure is checked at time ``t``, the run's start).
+    and ``initial_velocity``, the file's velocities added to ``base_velocity`` (n_tan,; a
+    mechanism's rigid motion; default at rest). The joints' closure is checked at time ``t``, the
+    run's start, for the positions and for the total velocity.
 
     Raises
     ------
@@ -78,9 +88,38 @@ def apply_state_file(system: Any, path: str | os.PathLike[str], t: float = 0.0) 
             raise ModelError(f"the given positions do not close {system.describe_constraint(worst)}: residual "
                              f"{g[worst]:.6g} (m or rad) exceeds {CLOSURE_TOL:g} of the longest beam "
                              f"({scale:.4g} m); start from a state a run wrote, or one satisfying the joints", src)
+    if base_velocity is not None:
+        v = v + np.asarray(base_velocity, dtype=float)
+    if system.n_con:
+        _check_velocity_closure(system, q, v, t, src)
     system.node_X0 = np.column_stack((q[0::3], q[1::3]))
     system.node_theta0 = q[2::3].copy()
     system.initial_velocity = v
+
+
+def _check_velocity_closure(system: Any, q: FloatArray, v: FloatArray, t: float, src: str) -> None:
+    # the rate rows by a central difference along the motion (exact for the linear part)
+    delta = 1e-6
+    rate = (system.constraint_values(q + delta * v, t + delta) - system.constraint_values(q - delta * v, t - delta)) / (2 * delta)
+    nodal = v.reshape(-1, 3)
+    check_velocity_closure(rate, nodal[:, :2], nodal[:, 2], float(np.max(system.dof_scale)),
+                           system.describe_constraint, src)
+
+
+def check_velocity_closure(rate: FloatArray, velocity: FloatArray, spin: FloatArray, length: float,
+                           describe: Callable[[int], str], src: str) -> None:
+    """Refuse a start whose joints' rate rows ``d/dt g(q(t), t) = G v + g_t`` (``rate``, m/s or
+    rad/s) exceed `VELOCITY_CLOSURE_TOL` of the motion's speed scale: the largest nodal
+    ``velocity`` component (m/s) plus ``length`` (m) times the largest ``spin`` (rad/s)."""
+    speed = float(np.max(np.abs(velocity), initial=0.0) + length * np.max(np.abs(spin), initial=0.0))
+    worst = int(np.argmax(np.abs(rate)))
+    # the central difference's round-off, ~eps |g| / delta ~ 1e-10 of the length per second,
+    # is what a start at rest shows: 100x that is accepted whatever the speed
+    if abs(rate[worst]) > VELOCITY_CLOSURE_TOL * speed + 1e-8 * length:
+        raise ModelError(f"the given velocities break {describe(worst)}: its rate is {rate[worst]:.6g} (m/s or "
+                         f"rad/s), above {VELOCITY_CLOSURE_TOL:g} of the motion's speed scale {speed:.4g} m/s "
+                         f"(translations plus the longest beam, {length:.4g} m, times the rotation rates); start "
+                         "from a state a run wrote, or velocities that move with the joints", src)
 
 
 def part_states(system: Any, q: FloatArray, v: FloatArray) -> dict[str, PartState]:
@@ -96,4 +135,4 @@ def write_final_state(path: str | os.PathLike[str], system: Any, trajectory: Any
     return write_state_csv(path, part_states(system, trajectory.q[-1], trajectory.v[-1]))
 
 
-__all__ = ["apply_state_file", "part_states", "write_final_state", "reference_configuration"]
+__all__ = ["apply_state_file", "check_velocity_closure", "part_states", "write_final_state", "reference_configuration"]

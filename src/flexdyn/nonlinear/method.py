@@ -341,9 +341,7 @@ def apply_mechanism_state(system: Any, path: str, t_start: float) -> None:
     rigid pose at the start, velocities relative to the rigid motion (added to it)."""
     from flexdyn.nonlinear.given_state import apply_state_file
 
-    rigid_velocity = np.asarray(system.initial_velocity, dtype=float).copy()
-    apply_state_file(system, path, t_start)
-    system.initial_velocity = rigid_velocity + np.asarray(system.initial_velocity, dtype=float)
+    apply_state_file(system, path, t_start, base_velocity=np.asarray(system.initial_velocity, dtype=float).copy())
 
 
 def mechanism_end_state(mechanism: Any, case: Any, t_end: float, q: FloatArray, v: FloatArray, *,

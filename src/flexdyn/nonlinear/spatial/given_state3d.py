@@ -5,8 +5,8 @@ rotation vector ``r`` from the reference configuration and its velocity ``v`` an
 velocity ``w``, global axes. On a `System3D` node (position ``x``, rotation ``R``, velocity
 coordinates ``[xdot, W]`` with ``W`` in the node's frame) that is ``x = x_ref + u``,
 ``R = exp(hat(r)) R_ref``, ``xdot = v``, ``W = R^T w``. The positions must close the joints,
-sliders and distances (as for planar files, 1e-6 of the longest beam); the velocities are taken
-as given (a state a run wrote satisfies its joints).
+sliders and distances (as for planar files, 1e-6 of the longest beam), and the velocities their
+rates (`flexdyn.nonlinear.given_state.check_velocity_closure`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from flexdyn.errors import ModelError
 from flexdyn.model.state_file import PartState, read_state_csv, write_state_csv
-from flexdyn.nonlinear.given_state import CLOSURE_TOL
+from flexdyn.nonlinear.given_state import CLOSURE_TOL, check_velocity_closure
 from flexdyn.nonlinear.spatial.rotations import exp_so3, log_so3
 from flexdyn.nonlinear.spatial.system3d import Configuration, System3D
 
@@ -64,6 +64,11 @@ def state_from_file(system: System3D, path: str | os.PathLike[str], t0: float = 
                              f"{g[worst]:.6g} (m or rad) exceeds {CLOSURE_TOL:g} of the longest beam "
                              f"({system.length_scale:.4g} m); start from a state a run wrote, or one satisfying "
                              "the joints", str(path))
+        # the rate rows by a central difference along the motion on the rotation group
+        delta = 1e-6
+        rate = (system.constraints(system.integrate(q, delta * v), t0 + delta)[0]
+                - system.constraints(system.integrate(q, -delta * v), t0 - delta)[0]) / (2 * delta)
+        check_velocity_closure(rate, xdot, w, system.length_scale, system.describe_constraint, str(path))
     return q, v
 
 
