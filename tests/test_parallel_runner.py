@@ -7,6 +7,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import threading
 import time
 import warnings
 
@@ -31,8 +32,9 @@ def bad_model(name: str) -> None:
 
 
 class Unpicklable(Exception):
-    def __init__(self, a: int, b: int) -> None:  # pickles as cls(*args): args is (message,), not (a, b)
+    def __init__(self, a: int, b: int) -> None:
         super().__init__(f"a={a}, b={b}")
+        self.lock = threading.Lock()  # no pickler takes a lock (tblib's, which dask installs, neither)
 
 
 def unpicklable_error() -> None:
