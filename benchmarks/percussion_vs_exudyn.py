@@ -148,6 +148,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="only the coarse case, the fine one as the reference")
+    ap.add_argument("--case", nargs=2, metavar=("ELEMENTS", "H_MS"), default=None,
+                    help="one case instead of the issue's two, e.g. '48,8,48,24 0.0625' (the 128-element arm); "
+                         "its accuracy is then given against the issue's fine case (24,4,24,12 at 0.125 ms) and "
+                         "flexdyn against Exudyn at equal resolution")
     args = ap.parse_args()
     have_exu = exu is not None
     if not have_exu:
@@ -156,6 +160,8 @@ def main() -> None:
     flexdyn_run((1, 1, 1, 1), 4e-3)  # load the compiled kernels (numba cache) outside the timings
     print(f"one-time start-up of the compiled kernels (cached): {time.perf_counter() - t0:.2f} s")
     cases = CASES[:1] if args.quick else CASES
+    if args.case is not None:
+        cases = ((tuple(int(n) for n in args.case[0].split(",")), float(args.case[1]) * 1e-3),)
     # the Python side of one Exudyn joint-law callback (the C++/Python crossing not included)
     law = System3D(arm_model((1, 1, 1, 1))).joints[0].signal
     assert law is not None
@@ -163,7 +169,8 @@ def main() -> None:
     for k in range(20000):
         [0.0, 0.0, 0.0, 0.0, 0.0, float(law(1e-5 * k)[0])]
     callback_cost = (time.perf_counter() - c0) / 20000
-    fine_el, fine_dt = CASES[-1] if args.quick else (tuple(2 * n for n in CASES[-1][0]), CASES[-1][1] / 2)
+    fine_el, fine_dt = (CASES[-1] if args.quick or args.case is not None
+                        else (tuple(2 * n for n in CASES[-1][0]), CASES[-1][1] / 2))
     c0 = time.perf_counter()
     ref = flexdyn_run(fine_el, fine_dt)
     print(f"reference: flexdyn, elements {fine_el}, h = {fine_dt * 1e3:g} ms ({time.perf_counter() - c0:.1f} s)")

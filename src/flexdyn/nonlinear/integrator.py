@@ -141,6 +141,10 @@ class StepProblem(Protocol):
 
     def describe(self, i: int) -> str: ...
 
+    # optional: ``factor_iteration_matrix(K, C, G, dq, bp, gp)`` returns a factorised iteration
+    # matrix (an object with ``solve(b)``) from ``evaluate``'s tangents, raising ValueError when
+    # singular; without it the integrator assembles the matrix above and factorises it itself
+
 
 class BatchSteps(Protocol):
     """Takes many steps of `_step` at once (compiled): ``run(ga, state, times, record, newton,
@@ -251,7 +255,7 @@ class _Factor:
 class _Cache:
     """A factorised iteration matrix, its step size and age (steps)."""
 
-    lu: _Factor | None = None
+    lu: Any = None  # a `_Factor`, or the problem's own (`StepProblem.factor_iteration_matrix`)
     h: float = 0.0
     age: int = 0
 
@@ -425,6 +429,8 @@ def _step(
     last_res = math.nan
     full_newton = newton.reuse_steps == 0
     rhs = np.zeros(nu + m)
+    # `StepProblem.factor_iteration_matrix` (optional): the problem's own assembly and LU
+    custom_factor = getattr(problem, "factor_iteration_matrix", None)
     for it in range(newton.max_iterations):
         a1 = a_base + c * vdot1
         dq = dq_base + hhb * a1
@@ -442,7 +448,15 @@ def _step(
             bad = np.flatnonzero(~(np.abs(rhs) <= RESIDUAL_LIMIT))
             raise _NewtonFailure("non-finite residual", math.inf, int(bad[0]) if bad.size else 0)
         last_res = float(math.sqrt(float(r @ r)) + (math.sqrt(float(g @ g)) if m else 0.0))
-        if need_tangent:
+        if need_tangent and custom_factor is not None:
+            # the problem assembles and factorises its own matrix (3D: a fixed band pattern)
+            try:
+                lu = custom_factor(K, C, G, dq, bp, gp)
+            except (ValueError, RuntimeError):
+                raise _NewtonFailure("singular iteration matrix", last_res, int(np.argmax(np.abs(rhs)))) from None
+            stats.factorizations += 1
+            cache.lu, cache.h, cache.age = lu, h, 0
+        elif need_tangent:
             assert K is not None
             A: Any
             if sp.issparse(K):  # a large model: assemble and factorise sparse

@@ -38,6 +38,12 @@ class _SpatialView:
         self.evaluate = system.evaluate
         self.tangent_map = system.times_tangent_operator
         self.constraint_acceleration_rhs = system.constraint_acceleration_rhs
+        # large models: the system assembles its iteration matrix on a fixed band pattern
+        self.factor_iteration_matrix: Callable[..., Any] | None = (
+            self._factor_band if getattr(system, "pattern", None) is not None else None)
+
+    def _factor_band(self, K: Any, C: Any, G: FloatArray, dq: FloatArray, bp: float, gp: float) -> Any:
+        return self.s.factor_iteration_matrix(K, G, dq, bp, gp)
 
     def describe(self, i: int) -> str:
         n = self.n_tan

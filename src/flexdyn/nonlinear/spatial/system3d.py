@@ -35,6 +35,7 @@ from flexdyn.model.flexible import (
 )
 from flexdyn.nonlinear.integrator import DENSE_LIMIT
 from flexdyn.nonlinear.spatial import beam3d, bodies3d, cylinders3d, kernels3d, sliders3d
+from flexdyn.nonlinear.spatial.iteration3d import IterationPattern, TangentBlocks
 from flexdyn.nonlinear.spatial.joints3d import JointConstraint, JointSet, normal_pair
 from flexdyn.nonlinear.spatial.rotations import cross_rows, hat, right_jacobian
 
@@ -236,6 +237,23 @@ class System3D:
         self._rot_cols = np.tile(rot, (1, 3)).ravel()
         tr = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3)[None, :]
         self._tr_index = tr.ravel()
+        # large models without cylinders: the iteration matrix on a fixed band pattern
+        # (`flexdyn.nonlinear.spatial.iteration3d`; the cylinders keep the CSR path above)
+        self.pattern: IterationPattern | None = None
+        if self.sparse and not self.springs:
+            self.pattern = IterationPattern(self.n_nodes, self.conn, self._row_nodes(), self.mass)
+
+    def _row_nodes(self) -> list[tuple[int, ...]]:
+        """The nodes each constraint row joins (ground left out), row by row."""
+        out: list[tuple[int, ...]] = [()] * self.n_con
+        rows: list[JointConstraint | sliders3d.Slider3D] = [*self.joints, *self.sliders]
+        for jc in rows:
+            nodes = tuple(n for n in (jc.node_a, jc.node_b) if n is not None)
+            for k in range(jc.row, jc.row + jc.n_rows):
+                out[k] = nodes
+        for i, (_, nb, _, na, *_rest) in enumerate(self.distances):
+            out[self.n_joint_rows + i] = tuple(n for n in (na, nb) if n >= 0)
+        return out
 
     # ---- description helpers ------------------------------------------------------------
     def _anchor(self, a: Anchor, pc: ProblemCollector, owner: str) -> tuple[int | None, FloatArray]:
@@ -472,6 +490,8 @@ class System3D:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None, FloatArray | None]:
         """Residual ``r`` (n_tan,), constraints ``g``, Jacobian ``G``, and with ``tangent`` the
         stiffness ``K = dr/dq`` and damping ``C = dr/dv`` (n_tan, n_tan)."""
+        if tangent and self.pattern is not None:
+            return self._evaluate_blocks(q, v, vdot, lam, t)
         fg, Cg = self.gyroscopic(v, tangent=tangent)
         # the sparse mass (a banded block pattern) in products: the dense one costs O(n^2) a call
         r = self._mass_csr @ vdot + fg + self.internal_force(q, v) - self.external_force(q, t)
@@ -509,6 +529,35 @@ class System3D:
             K += Ks
             C += Cs
         return r, g, G, K, C
+
+    def _evaluate_blocks(self, q: Configuration, v: FloatArray, vdot: FloatArray, lam: FloatArray, t: float
+                         ) -> tuple[FloatArray, FloatArray, FloatArray, Any, None]:
+        """`evaluate` with the tangent as `TangentBlocks` (the fixed-pattern path, no cylinders):
+        the element tangents come with the elastic forces from one kernel pass."""
+        W = v.reshape(-1, 6)[:, 3:]
+        JW = np.einsum("nij,nj->ni", self.node_inertia, W)
+        f = np.zeros((self.n_nodes, 6))
+        f[:, 3:] = cross_rows(W, JW)
+        gyro = hat(W) @ self.node_inertia - hat(JW)
+        blocks = np.empty((len(self.L0), 12, 12))
+        F = np.zeros(self.n_tan)
+        kernels3d.beam_forces_and_blocks(q.x, q.R, self.conn, self.L0, self.CG, self.CK, F, blocks)
+        if self.model.rayleigh_beta > 0:
+            F = self.internal_force(q, v)  # elastic + damping (NumPy path)
+        r = self._mass_csr @ vdot + f.ravel() + F - self.external_force(q, t)
+        if self.model.rayleigh_alpha > 0:
+            r += self.model.rayleigh_alpha * (self._mass_csr @ v)
+        g, G = self.constraints(q, t)
+        if self.n_con:
+            r += G.T @ lam
+        return r, g, G, TangentBlocks(blocks, gyro), None
+
+    def factor_iteration_matrix(self, K: TangentBlocks, G: FloatArray, dq: FloatArray, bp: float, gp: float) -> Any:
+        """The factorised iteration matrix of the fixed-pattern path (`iteration3d`)."""
+        assert self.pattern is not None
+        Jr = right_jacobian(dq.reshape(-1, 6)[:, 3:])
+        return self.pattern.factor(K.elements, self.conn, K.gyro, G, Jr, bp, gp, self.model.rayleigh_alpha,
+                                   self.model.rayleigh_beta)
 
     def _stiffness_sparse(self, q: Configuration) -> Any:
         """`stiffness` in CSR form, from the element blocks (duplicates summed)."""
@@ -603,11 +652,12 @@ class System3D:
 
     def energies(self, qs: list[Configuration], vs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Kinetic, strain and gravity energies (J) over a trajectory, (n_t,) each."""
-        kinetic = 0.5 * np.einsum("ti,ij,tj->t", vs, self.mass, vs)
+        # the sparse mass: the dense triple product costs O(n_t n_tan^2) (5 s at 128 elements)
+        kinetic = 0.5 * np.einsum("ti,ti->t", vs, np.asarray(self._mass_csr @ vs.T).T)
         x = np.stack([q.x for q in qs])
         xflat = np.zeros((len(qs), self.n_nodes, 6))
         xflat[:, :, :3] = x
-        gravity = -(xflat.reshape(len(qs), -1) @ (self.mass @ self._gvec))
+        gravity = -(xflat.reshape(len(qs), -1) @ self.f_gravity)
         if len(self.L0) == 0:
             return kinetic, np.zeros(len(qs)), gravity
         R = np.stack([q.R for q in qs])
