@@ -128,8 +128,9 @@ def system_fields(
             rot_fe[:, nodes, 0] = rot_all[:, nodes] - rot_ref[nodes] - phi[:, None]
         else:
             Q = rot_all[:, nodes[0]] @ rot_ref[nodes[0]].T  # the first node's frame turn
-            turned = np.einsum("tij,nj->tni", Q, X)
-            R_el = np.einsum("tji,tnjk,nlk->tnil", Q, rot_all[:, nodes], rot_ref[nodes])
+            turned = X @ np.swapaxes(Q, 1, 2)  # (t, n, i) = Q[t] X[n]
+            # Q^T R R_ref^T per node (stacked matmuls: the 3-operand einsum took seconds)
+            R_el = np.swapaxes(Q, 1, 2)[:, None] @ rot_all[:, nodes] @ np.swapaxes(rot_ref[nodes], 1, 2)[None]
             rot_fe[:, nodes, :] = _rotvec(R_el)
         rigid_fe[:, nodes] = x_all[:, nodes[0]][:, None, :] + turned
     # extra nodes: body reference points, anchors that are not plain beam ends, ground points

@@ -84,13 +84,14 @@ def element_kinematics(
     x1: FloatArray, x2: FloatArray, R1: FloatArray, R2: FloatArray, L0: FloatArray
 ) -> ElementKinematics:
     """Strains and their intermediates for every element (see the module docstring)."""
-    Q = np.einsum("nji,njk->nik", R1, R2)
+    # stacked matmuls, not einsum: ~5x faster on the (n_t n_el) batches of the post-processing
+    Q = np.swapaxes(R1, -1, -2) @ R2
     psi = log_so3(Q)
     coef = half_angle_coefficients(psi)
     a, b, c, _, _ = coef
     E = _rodrigues(0.5 * psi, a, b, c)
     Rm = R1 @ E
-    y = np.einsum("nji,nj->ni", Rm, x2 - x1)
+    y = (np.swapaxes(Rm, -1, -2) @ (x2 - x1)[..., None])[..., 0]
     inv = 1.0 / L0[:, None]
     return ElementKinematics(psi=psi, E=E, Rm=Rm, y=y, Gamma=y * inv - _E1, kappa=psi * inv, coef=coef)
 
@@ -111,7 +112,7 @@ def forces_from_resultants(k: ElementKinematics, n_res: FloatArray, m_res: Float
     Forces are in global axes (N), moments in each node's material frame (N m).
     """
     f = np.empty((len(k.psi), 12))
-    fx2 = np.einsum("nij,nj->ni", k.Rm, n_res)
+    fx2 = (k.Rm @ n_res[..., None])[..., 0]
     f[:, 0:3] = -fx2
     f[:, 6:9] = fx2
     g_m = cross_rows(n_res, k.y)
@@ -123,7 +124,7 @@ def forces_from_resultants(k: ElementKinematics, n_res: FloatArray, m_res: Float
     # Jl^-1(psi)^T g = Jr^-1(psi) g and Jr^-1(psi)^T g = Jl^-1(psi) g
     pg = cross_rows(k.psi, g_psi)
     ppg = d[:, None] * cross_rows(k.psi, pg)
-    f[:, 3:6] = np.einsum("nij,nj->ni", k.E, g_m) - (g_psi + 0.5 * pg + ppg)
+    f[:, 3:6] = (k.E @ g_m[..., None])[..., 0] - (g_psi + 0.5 * pg + ppg)
     f[:, 9:12] = g_psi - 0.5 * pg + ppg
     return f
 

@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.model.signals import Signal
-from flexdyn.nonlinear.spatial.rotations import cross_rows, hat, left_jacobian_inv, log_so3, right_jacobian_inv
+from flexdyn.nonlinear.spatial import kernels3d
+from flexdyn.nonlinear.spatial.rotations import hat, left_jacobian_inv, log_so3, right_jacobian_inv
 
 FloatArray = NDArray[np.float64]
 
@@ -152,19 +153,11 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
 
 
-def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Row-wise cross products of (n, 3) arrays."""
-    return np.stack(
-        (a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]),
-        axis=1,
-    )
-
-
 class JointSet:
     """All joints of a system, evaluated at once (same rows as `JointConstraint.evaluate`).
 
-    Ground is an extra node (index ``n_nodes``) with ``x = 0``, ``R = I``; its Jacobian columns are
-    dropped. Rows are laid out 6 per joint and compressed to the joint's ``n_rows``.
+    Ground is an extra node (index ``n_nodes``) with ``x = 0``, ``R = I`` and no Jacobian columns.
+    The rows are evaluated by the compiled `flexdyn.nonlinear.spatial.kernels3d.joint_rows`.
     """
 
     def __init__(self, joints: list[JointConstraint], n_nodes: int) -> None:
@@ -183,25 +176,12 @@ class JointSet:
         self.u_b = np.array([j.u_b for j in joints]).reshape(J, 3)
         self.clamp = np.array([j.kind == "clamp" for j in joints], dtype=bool)
         self.driven = [k for k, j in enumerate(joints) if j.signal is not None]
-        valid = np.zeros((J, 6), dtype=bool)
-        for k, j in enumerate(joints):
-            valid[k, : j.n_rows] = True
-        self.valid = valid
-        self.hat_da = hat(self.d_a)
-        self.hat_db = hat(self.d_b)
-        self.has_offsets = bool(np.any(self.d_a != 0.0) or np.any(self.d_b != 0.0))
-        self.any_clamp = bool(np.any(self.clamp))
-        self.any_ground = bool(np.any(self.ia == n_nodes))
         # rotation rows l^T Q r: left vectors in a's frame, right vectors in b's frame
-        self.left = np.stack((self.u_a, self.w_a, self.w_a), axis=1)
-        self.right = np.stack((self.n_b, self.n_b, self.u_b), axis=1)
-        # where each entry of the padded (J, 6, 12) Jacobian blocks goes in the padded G
-        n_tan = 6 * n_nodes
-        cols = np.concatenate((6 * self.ia[:, None] + np.arange(6), 6 * self.ib[:, None] + np.arange(6)), axis=1)
-        cols = np.where(cols >= n_tan, n_tan + (cols - n_tan) % 6, cols)  # ground -> dummy columns
-        rows = 6 * np.arange(J)[:, None] + np.arange(6)[None, :]
-        self.flat_index = (rows[:, :, None] * (n_tan + 6) + cols[:, None, :]).ravel()
-        self.valid_rows = np.flatnonzero(valid.ravel())
+        self.left = np.stack((self.u_a, self.w_a, self.w_a), axis=1).reshape(J, 3, 3)
+        self.right = np.stack((self.n_b, self.n_b, self.u_b), axis=1).reshape(J, 3, 3)
+        # each joint's rows, one after the other
+        self.n_rows = np.array([j.n_rows for j in joints], dtype=np.int64)
+        self.first_row = np.concatenate(([0], np.cumsum(self.n_rows)[:-1])).astype(np.int64)
 
     def evaluate(self, x: FloatArray, R: FloatArray, t: float) -> tuple[FloatArray, FloatArray]:
         """Values (n_con,) and Jacobian (n_con, 6 n_nodes).
@@ -215,44 +195,15 @@ class JointSet:
         n_tan = 6 * self.n_nodes
         if J == 0:
             return np.zeros(0), np.zeros((0, n_tan))
-        xa, Ra = self._node_states(x, R, self.ia)
-        xb, Rb = x[self.ib], R[self.ib]
-        blocks = np.zeros((J, 6, 12))  # [Ja | Jb]
-        g = np.empty((J, 6))
-        g[:, 0:3] = xb - xa
-        blocks[:, 0:3, 0:3] = -np.eye(3)
-        blocks[:, 0:3, 6:9] = np.eye(3)
-        if self.has_offsets:
-            g[:, 0:3] += np.einsum("nij,nj->ni", Rb, self.d_b) - np.einsum("nij,nj->ni", Ra, self.d_a)
-            blocks[:, 0:3, 3:6] = Ra @ self.hat_da
-            blocks[:, 0:3, 9:12] = -Rb @ self.hat_db
-        Q = np.einsum("nji,njk->nik", Ra, Rb)
-        phi = np.zeros(J)
+        left = self.left.copy()
         for k in self.driven:
             sig = self.joints[k].signal
             assert sig is not None
-            phi[k] = sig(t)[0]
-        left = self.left.copy()
-        left[:, 2, :] = np.cos(phi)[:, None] * self.w_a - np.sin(phi)[:, None] * self.u_a
-        QR = np.einsum("nij,nkj->nki", Q, self.right)
-        g[:, 3:6] = np.einsum("nki,nki->nk", left, QR)
-        QtL = np.einsum("nji,nkj->nki", Q, left)
-        blocks[:, 3:6, 3:6] = cross_rows(left, QR)
-        blocks[:, 3:6, 9:12] = -cross_rows(QtL, self.right)
-        if self.any_clamp:
-            c = self.clamp
-            e = log_so3(np.einsum("nji,njk->nik", self.C[c], Q[c]))
-            g[c, 3:6] = e
-            blocks[c, 3:6, 3:6] = -left_jacobian_inv(e) @ np.transpose(self.C[c], (0, 2, 1))
-            blocks[c, 3:6, 9:12] = right_jacobian_inv(e)
-        G = np.zeros(6 * J * (n_tan + 6))
-        G[self.flat_index] = blocks.ravel()
-        return g[self.valid], G.reshape(6 * J, n_tan + 6)[self.valid_rows, :n_tan]
-
-    def _node_states(self, x: FloatArray, R: FloatArray, idx: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        """States of the nodes ``idx``, ground (index ``n_nodes``) being x = 0, R = I."""
-        if not self.any_ground:
-            return x[idx], R[idx]
-        X = np.concatenate((x, np.zeros((1, 3))))
-        RR = np.concatenate((R, np.eye(3)[None]))
-        return X[idx], RR[idx]
+            phi = sig(t)[0]
+            left[k, 2] = math.cos(phi) * self.w_a[k] - math.sin(phi) * self.u_a[k]
+        g = np.empty(self.n_con)
+        G = np.zeros((self.n_con, n_tan))
+        # compiled (`kernels3d.joint_rows`): the NumPy form of these rows cost 50-110 us a call
+        kernels3d.joint_rows(x, R, self.ia, self.ib, self.d_a, self.d_b, self.C, left, self.right, self.clamp,
+                             self.first_row, self.n_rows, g, G)
+        return g, G

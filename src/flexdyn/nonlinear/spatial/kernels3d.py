@@ -331,3 +331,91 @@ def compose(x: FloatArray, R: FloatArray, dq: FloatArray, x_out: FloatArray, R_o
         for i in range(3):
             for j in range(3):
                 R_out[k, i, j] = R[k, i, 0] * E[0, j] + R[k, i, 1] * E[1, j] + R[k, i, 2] * E[2, j]
+
+
+@_jit
+def _jinv_coefficient(e: FloatArray) -> float:  # pragma: no cover - compiled
+    """``d`` of ``Jr^-1(e) = I + hat(e)/2 + d hat(e)^2`` (`rotations._inverse_coefficient`, same series)."""
+    t2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    t = math.sqrt(t2)
+    if t < 1e-4:
+        return 1.0 / 12.0 + t2 / 720.0
+    return 1.0 / t2 - (1.0 + math.cos(t)) / (2.0 * t * math.sin(t))
+
+
+@_jit
+def joint_rows(x: FloatArray, R: FloatArray, ia: IntArray, ib: IntArray, d_a: FloatArray, d_b: FloatArray,
+               C: FloatArray, left: FloatArray, right: FloatArray, clamp: NDArray[np.bool_], first_row: IntArray,
+               n_rows: IntArray, g: FloatArray, G: FloatArray) -> None:  # pragma: no cover - compiled
+    """Values ``g`` (n_con,) and Jacobian ``G`` (n_con, 6 n_nodes, zero on entry) of the joints'
+    rows, those of `flexdyn.nonlinear.spatial.joints3d.JointSet` (see its docstring): position
+    ``p_b - p_a``, then a clamp's ``log(C^T Q)`` or the rotation rows ``l_k^T Q r_k`` with
+    ``Q = R_a^T R_b``. ``ia[j] = n_nodes`` is ground (``x = 0``, ``R = I``, no columns)."""
+    n_nodes = x.shape[0]
+    Ra = np.empty((3, 3))
+    xa = np.empty(3)
+    Q = np.empty((3, 3))
+    for j in range(ia.shape[0]):
+        a, b, r0 = ia[j], ib[j], first_row[j]
+        ground = a >= n_nodes
+        for i in range(3):
+            xa[i] = 0.0 if ground else x[a, i]
+            for k in range(3):
+                Ra[i, k] = (1.0 if i == k else 0.0) if ground else R[a, i, k]
+        Rb = R[b]
+        oa, ob = 6 * a, 6 * b
+        Ha = _hat(d_a[j])
+        Hb = _hat(d_b[j])
+        RaHa = _mm(Ra, Ha)
+        RbHb = _mm(Rb, Hb)
+        for i in range(3):
+            pb = x[b, i] + Rb[i, 0] * d_b[j, 0] + Rb[i, 1] * d_b[j, 1] + Rb[i, 2] * d_b[j, 2]
+            pa = xa[i] + Ra[i, 0] * d_a[j, 0] + Ra[i, 1] * d_a[j, 1] + Ra[i, 2] * d_a[j, 2]
+            g[r0 + i] = pb - pa
+            G[r0 + i, ob + i] = 1.0
+            for k in range(3):
+                G[r0 + i, ob + 3 + k] = -RbHb[i, k]
+            if not ground:
+                G[r0 + i, oa + i] = -1.0
+                for k in range(3):
+                    G[r0 + i, oa + 3 + k] = RaHa[i, k]
+        for i in range(3):
+            for k in range(3):
+                Q[i, k] = Ra[0, i] * Rb[0, k] + Ra[1, i] * Rb[1, k] + Ra[2, i] * Rb[2, k]
+        if clamp[j]:
+            CtQ = _mm(C[j].T.copy(), Q)
+            e = _log(CtQ)
+            d = _jinv_coefficient(e)
+            S = _hat(e)
+            S2 = _mm(S, S)
+            Ct = C[j].T.copy()
+            for i in range(3):
+                g[r0 + 3 + i] = e[i]
+            # Jb = Jr^-1(e) = I + S/2 + d S^2;  Ja = -Jl^-1(e) C^T, Jl^-1 = I - S/2 + d S^2
+            Jl = np.empty((3, 3))
+            for i in range(3):
+                for k in range(3):
+                    ident = 1.0 if i == k else 0.0
+                    G[r0 + 3 + i, ob + 3 + k] = ident + 0.5 * S[i, k] + d * S2[i, k]
+                    Jl[i, k] = ident - 0.5 * S[i, k] + d * S2[i, k]
+            if not ground:
+                JlC = _mm(Jl, Ct)
+                for i in range(3):
+                    for k in range(3):
+                        G[r0 + 3 + i, oa + 3 + k] = -JlC[i, k]
+            continue
+        for row in range(n_rows[j] - 3):
+            l = left[j, row]
+            r = right[j, row]
+            QR = np.empty(3)
+            QtL = np.empty(3)
+            for i in range(3):
+                QR[i] = Q[i, 0] * r[0] + Q[i, 1] * r[1] + Q[i, 2] * r[2]
+                QtL[i] = Q[0, i] * l[0] + Q[1, i] * l[1] + Q[2, i] * l[2]
+            g[r0 + 3 + row] = l[0] * QR[0] + l[1] * QR[1] + l[2] * QR[2]
+            ca = _cross(l, QR)
+            cb = _cross(QtL, r)
+            for k in range(3):
+                G[r0 + 3 + row, ob + 3 + k] = -cb[k]
+                if not ground:
+                    G[r0 + 3 + row, oa + 3 + k] = ca[k]
