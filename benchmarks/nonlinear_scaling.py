@@ -56,11 +56,17 @@ def main() -> None:
         wall = statistics.median(r[1] for r in rows)
         cpu_med.append(cpu)
         print(f"| {n} | {3 * (n + 3)} | {cpu * 1e3:.3f} | {wall * 1e3:.3f} | {rows[0][2]:.2f} | {rows[0][3]:.2f} |")
-    x, y = np.log(counts), np.log(cpu_med)
+    print_growth_exponents(counts, cpu_med)
+
+
+def print_growth_exponents(counts: list[int], cpu: list[float]) -> None:
+    """The fitted exponent p of cost ~ n^p over all counts and over the upper three (also the 3D
+    engine's `nonlinear3d_growth.py`)."""
+    x, y = np.log(counts), np.log(cpu)
     p_all = float(np.polyfit(x, y, 1)[0])
     p_hi = float(np.polyfit(x[2:], y[2:], 1)[0])
-    print(f"\nfitted exponent (CPU per step ~ n^p): p = {p_all:.2f} for 16-256 elements, {p_hi:.2f} for 64-256 "
-          "(goal <= 1.1)")
+    print(f"\nfitted exponent (CPU per step ~ n^p): p = {p_all:.2f} for {counts[0]}-{counts[-1]} elements, {p_hi:.2f} "
+          f"for {counts[2]}-{counts[-1]} (goal <= 1.1)")
 
 
 if __name__ == "__main__":
