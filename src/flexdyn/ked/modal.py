@@ -51,7 +51,7 @@ from flexdyn.errors import ModelError, SolverError
 from flexdyn.ked.base import KedSolver
 from flexdyn.ked.energy import EnergyLedger, modal_energy as _modal_energy
 from flexdyn.ked.linalg import modes, static_solver
-from flexdyn.ked.modal_samples import modal_samples
+from flexdyn.ked.modal_samples import drifting_samples, modal_samples
 from flexdyn.ked.system import Matrix, SegmentMatrices, same_segment_matrices
 
 FloatArray = NDArray[np.float64]
@@ -61,6 +61,9 @@ __all__ = ["duhamel_coefficients", "ramp_coefficients", "ModalDuhamel"]
 #: below this omega*tau the step response D is summed as a Taylor series
 _SERIES_LIMIT = 0.5
 _SERIES_TERMS = 20
+#: largest change of a mode's frequency over a segment, relative to its middle value, for which
+#: it drifts (`ModalDuhamel._drifting_frequencies`); above, it is held
+DRIFT_LIMIT = 0.25
 
 
 _TABLES: dict[tuple[bytes, tuple[int, ...], int], FloatArray] = {}
@@ -208,6 +211,7 @@ class ModalDuhamel(KedSolver):
         self._Mphi: FloatArray = np.zeros((0, 0))
         self._end_key: tuple[float, bool] = (-1.0, False)
         self._end_coeffs: tuple[FloatArray, ...] = ()
+        self._omega_end: FloatArray = np.zeros(0)
 
     def _start(self, mats: SegmentMatrices, z0: FloatArray, zdot0: FloatArray) -> None:
         n = mats.n_dof
@@ -236,7 +240,7 @@ class ModalDuhamel(KedSolver):
             if self._eta is not None and self._etadot is not None:  # map the last end state back
                 self._q = self._phi @ self._eta + self._corr
                 self._v = self._phi @ self._etadot + self._corr_rate
-                energy_before = _modal_energy(self._omega, self._eta, self._etadot)
+                energy_before = _modal_energy(self._omega_end, self._eta, self._etadot)
             where = mats.label or f"segment {k}"
             if mats.modes is not None:
                 self._omega = np.asarray(mats.modes[0][: self.n_freq], dtype=float)
@@ -270,7 +274,10 @@ class ModalDuhamel(KedSolver):
             self._M, self._K, self._T = mats.M, mats.K, mats.T
         assert self._eta is not None and self._etadot is not None
         omega, phi, zeta = self._omega, self._phi, self._zeta
-        energy_start = _modal_energy(omega, self._eta, self._etadot)
+        # the frequencies at this segment's ends (even where the held matrices repeat)
+        drift = self._drifting_frequencies(mats)
+        omega_start, self._omega_end = (omega, omega) if drift is None else drift
+        energy_start = _modal_energy(omega_start, self._eta, self._etadot)
         if energy_before is not None:
             self.energy.switched(energy_start - energy_before, energy_start)
         p = phi.T @ mats.P
@@ -286,26 +293,35 @@ class ModalDuhamel(KedSolver):
         # end of the segment: the coefficients depend only on the modes and dt, so a run of
         # equal segments under unchanged matrices reuses them
         key = (dt, ramp)
-        if changed or self._end_key != key:
+        if drift is not None:  # the frequencies drift along the segment (flexdyn.ked.modal_samples)
+            r_or_none = r if ramp else None
+            ends = drifting_samples(drift[0], omega, drift[1], zeta, dt, np.array([dt]), eta0, etadot0, p, r_or_none)
+            eta_end, etadot_end = ends[0][0], ends[1][0]
+            if len(taus) == 0:
+                eta = etadot = etaddot = np.zeros((0, len(omega)))
+            else:
+                eta, etadot, etaddot = drifting_samples(drift[0], omega, drift[1], zeta, dt, taus, eta0, etadot0, p, r_or_none)
+        elif changed or self._end_key != key:
             m = len(omega)
             self._end_coeffs = _transition(omega.copy(), zeta.copy(), np.full(m, dt), ramp=ramp)
             self._end_key = key
-        c = self._end_coeffs
-        eta_end = c[0] * eta0 + c[1] * etadot0 + c[2] * p
-        etadot_end = c[3] * eta0 + c[4] * etadot0 + c[5] * p
-        if ramp:
-            eta_end = eta_end + c[6] * r
-            etadot_end = etadot_end + c[2] * r
-        # samples inside the segment
-        if len(taus) == 0:
-            eta = etadot = etaddot = np.zeros((0, len(omega)))
-        elif not np.any(taus):  # only the segment start: the state itself
-            eta, etadot = eta0[None, :], etadot0[None, :]
-            etaddot = (p - 2.0 * zeta * omega * etadot0 - omega * omega * eta0)[None, :]
-        else:  # the same coefficients at every sample, in one compiled pass (flexdyn.ked.modal_samples)
-            eta, etadot, etaddot = modal_samples(omega, zeta, taus, eta0, etadot0, p, r if ramp else None)
+        if drift is None:
+            c = self._end_coeffs
+            eta_end = c[0] * eta0 + c[1] * etadot0 + c[2] * p
+            etadot_end = c[3] * eta0 + c[4] * etadot0 + c[5] * p
+            if ramp:
+                eta_end = eta_end + c[6] * r
+                etadot_end = etadot_end + c[2] * r
+            # samples inside the segment
+            if len(taus) == 0:
+                eta = etadot = etaddot = np.zeros((0, len(omega)))
+            elif not np.any(taus):  # only the segment start: the state itself
+                eta, etadot = eta0[None, :], etadot0[None, :]
+                etaddot = (p - 2.0 * zeta * omega * etadot0 - omega * omega * eta0)[None, :]
+            else:  # the same coefficients at every sample, in one compiled pass (flexdyn.ked.modal_samples)
+                eta, etadot, etaddot = modal_samples(omega, zeta, taus, eta0, etadot0, p, r if ramp else None)
         self._eta, self._etadot = eta_end, etadot_end
-        self.energy.loaded(_modal_energy(omega, eta_end, etadot_end) - energy_start, energy_start)
+        self.energy.loaded(_modal_energy(self._omega_end, eta_end, etadot_end) - energy_start, energy_start)
         corr_at = self._corr
         if dP is not None:
             # the correction rises with the load; carry its end value into the next segment
@@ -319,6 +335,20 @@ class ModalDuhamel(KedSolver):
         else:
             zs = vs = acc = np.zeros((0, mats.n_dof))
         return zs, vs, acc, omega
+
+    def _drifting_frequencies(self, mats: SegmentMatrices) -> tuple[FloatArray, FloatArray] | None:
+        """The kept modes' frequencies at the segment's start and end (`SegmentMatrices.omega_ends`),
+        or None to hold them. A mode whose frequency changes by more than `DRIFT_LIMIT` of its
+        middle value over the segment (a crossing with a neighbour, or segments far too long for
+        the structure's change) is held instead: its start and end values are set to the middle."""
+        if mats.omega_ends is None or mats.modes is None:
+            return None
+        m = self.n_freq
+        w = self._omega
+        wa = np.asarray(mats.omega_ends[0][:m], dtype=float)
+        wb = np.asarray(mats.omega_ends[1][:m], dtype=float)
+        held = ~((w > 0) & (np.abs(wa - w) < DRIFT_LIMIT * w) & (np.abs(wb - w) < DRIFT_LIMIT * w))
+        return np.where(held, w, wa), np.where(held, w, wb)
 
     def diagnostics(self) -> dict[str, Any]:
         return self.energy.as_dict()

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["modal_samples"]
+__all__ = ["modal_samples", "drifting_samples"]
 
 _SERIES_LIMIT = 0.5  # as flexdyn.ked.modal._SERIES_LIMIT
 _SERIES_TERMS = 20
@@ -103,4 +103,64 @@ def modal_samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: F
              np.ascontiguousarray(taus, dtype=f64), np.ascontiguousarray(eta0, dtype=f64),
              np.ascontiguousarray(etadot0, dtype=f64), np.ascontiguousarray(p, dtype=f64),
              np.ascontiguousarray(r if ramp else p, dtype=f64), ramp, eta, etadot, etaddot)
+    return eta, etadot, etaddot
+
+
+@numba.njit(cache=True, nogil=True)
+def _drifting(omega_a: FloatArray, omega_m: FloatArray, omega_b: FloatArray, zeta: FloatArray, dt: float,
+              taus: FloatArray, eta0: FloatArray, etadot0: FloatArray,
+              eta: FloatArray, etadot: FloatArray, etaddot: FloatArray) -> None:  # pragma: no cover (compiled)
+    m = omega_m.shape[0]
+    n = taus.shape[0]
+    for i in range(m):
+        wa, wm, wb, z = omega_a[i], omega_m[i], omega_b[i], zeta[i]
+        # omega(s) = wa + c1 s + c2 s^2 through the start, middle and end values
+        c2 = 2.0 * (wa - 2.0 * wm + wb) / (dt * dt)
+        c1 = (wb - wa) / dt - c2 * dt
+        slope = (wb - wa) / dt  # omega' at the middle
+        # u'' + 2 zeta u' + (1 + delta) u = 0 in the phase theta, held at the middle
+        delta = 0.75 * slope * slope / wm**4 - c2 / wm**3 - z * slope / (wm * wm)
+        nu2 = 1.0 + delta
+        nud = math.sqrt(nu2 - z * z)
+        u0 = math.sqrt(wa) * eta0[i]
+        v0 = (etadot0[i] + c1 * eta0[i] / (2.0 * wa)) / math.sqrt(wa)
+        for k in range(n):
+            tau = taus[k]
+            w = wa + c1 * tau + c2 * tau * tau
+            wdot = c1 + 2.0 * c2 * tau
+            theta = tau * (wa + tau * (0.5 * c1 + tau * c2 / 3.0))
+            e_ = math.exp(-z * theta)
+            c = math.cos(nud * theta)
+            s = math.sin(nud * theta) / nud
+            u = e_ * ((c + z * s) * u0 + s * v0)
+            du = e_ * (-nu2 * s * u0 + (c - z * s) * v0)
+            y = u / math.sqrt(w)
+            yd = math.sqrt(w) * du - wdot / (2.0 * w) * y
+            eta[k, i] += y
+            etadot[k, i] += yd
+            # the exact derivative of yd (u'' from its equation)
+            ddu = -2.0 * z * du - nu2 * u
+            etaddot[k, i] += (wdot / (2.0 * math.sqrt(w)) * du + w * math.sqrt(w) * ddu
+                              - (c2 / w - 0.5 * wdot * wdot / (w * w)) * y - wdot / (2.0 * w) * yd)
+
+
+def drifting_samples(omega_a: FloatArray, omega_m: FloatArray, omega_b: FloatArray, zeta: FloatArray, dt: float,
+                     taus: FloatArray, eta0: FloatArray, etadot0: FloatArray, p: FloatArray, r: FloatArray | None
+                     ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """`modal_samples` with each mode's frequency drifting along the segment (length ``dt``, s):
+    ``omega(tau)`` the quadratic through ``omega_a``, ``omega_m``, ``omega_b`` (rad/s, at the
+    start, the middle and the end). The free response from ``(eta0, etadot0)`` is the
+    Liouville-Green solution of ``eta'' + 2 zeta omega eta' + omega^2 eta = 0``:
+    ``eta = omega^-1/2 u(theta)``, ``theta = integral omega``, ``u'' + 2 zeta u' + (1 + delta) u = 0``
+    with ``delta = 3 omega'^2 / (4 omega^4) - omega'' / (2 omega^3) - zeta omega' / omega^2`` held at
+    the middle (exact for a constant omega; error O(dt^4) for a smooth one, uniformly in
+    ``omega dt``: the frequency no longer jumps at the boundaries, flexdyn.ked.modal). The
+    forced response to ``p + r tau`` is the held one at ``omega_m`` (`modal_samples` from rest)."""
+    zero = np.zeros(len(omega_m))
+    eta, etadot, etaddot = modal_samples(omega_m, zeta, taus, zero, zero, p, r)
+    f64 = np.float64
+    _drifting(np.ascontiguousarray(omega_a, dtype=f64), np.ascontiguousarray(omega_m, dtype=f64),
+              np.ascontiguousarray(omega_b, dtype=f64), np.ascontiguousarray(zeta, dtype=f64), float(dt),
+              np.ascontiguousarray(taus, dtype=f64), np.ascontiguousarray(eta0, dtype=f64),
+              np.ascontiguousarray(etadot0, dtype=f64), eta, etadot, etaddot)
     return eta, etadot, etaddot

@@ -40,6 +40,11 @@ class KedOptions:
     split, load, hold
         ``"quasi-static"``/``"none"``; ``"linear"``/``"constant"``; ``"midpoint"``/``"start"``
         (see `flexdyn.ked.simulate`).
+    frequencies
+        Modal solver with ``hold="midpoint"``: ``"drifting"`` (each mode's frequency follows a
+        quadratic through the segment's start, middle and end, the shapes held at the middle;
+        `flexdyn.ked.modal_samples.drifting_samples`) or ``"held"`` (frequencies held at the
+        middle like the shapes: the frequency jumps at every boundary).
     n_frequencies
         Natural frequencies reported as ``frequency:<k>`` (0 to 6).
     damping_ratio, rayleigh_alpha, rayleigh_beta, cylinder_damping
@@ -87,6 +92,7 @@ class KedOptions:
     split: Literal["quasi-static", "none"] = "quasi-static"
     load: Literal["linear", "constant"] = "linear"
     hold: Literal["midpoint", "start"] = "midpoint"
+    frequencies: Literal["drifting", "held"] = "drifting"
     n_frequencies: int = 6
     damping_ratio: float | None = None
     rayleigh_alpha: float | None = None
@@ -113,6 +119,7 @@ class KedOptions:
         check_choice("ked", "split", self.split, ("quasi-static", "none"))
         check_choice("ked", "load", self.load, ("linear", "constant"))
         check_choice("ked", "hold", self.hold, ("midpoint", "start"))
+        check_choice("ked", "frequencies", self.frequencies, ("drifting", "held"))
         check_number("ked", "n_segments", self.n_segments, "segments", minimum=1, integer=True, optional=True)
         check_number("ked", "n_frequencies", self.n_frequencies, "frequencies", minimum=0, maximum=6, integer=True)
         check_number("ked", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0, optional=True)

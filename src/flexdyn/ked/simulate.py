@@ -429,9 +429,11 @@ def _run(
         choose_modes = (solver == "modal" and "n_modes" not in solver_options and mode_cutoff is not None
                         and not broadband_start(rigid, jumps, "undeformed" if state_file is not None else initial_state))
         jump_ends = np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1))
+        drifting = solver == "modal" and hold == "midpoint" and o.frequencies == "drifting"
         if solver == "modal":
             fill(mid_t, "modes")
-            fill(every_t if choose_modes else seg_t if damped else seg_t[np.concatenate([jump_ends, jump_ends + 1])], "modes")
+            fill(every_t if choose_modes else seg_t if damped or drifting else seg_t[np.concatenate([jump_ends, jump_ends + 1])],
+                 "modes")
     states = [known[float(t)]["state"] for t in seg_t]
     z_qs, z_grav, z_rest = (np.stack([known[float(t)]["static"][j] for t in seg_t]) for j in range(3))
     held_states = [known[float(t)]["state"] for t in mid_t]
@@ -503,6 +505,12 @@ def _run(
         opts.setdefault("n_frequencies", min(o.n_frequencies, states[0].T.shape[1]))
     last_options: dict[str, Any] = {}
     jump_times: list[float] = []
+
+    def ends_of(j: int) -> tuple[FloatArray, FloatArray] | None:
+        """Frequencies at segment j's start and end, where the modal solver lets them drift."""
+        a, b = modes[j], modes[j + 1]
+        return (a[0], b[0]) if drifting and a is not None and b is not None else None
+
     for p0, p1, kind in pieces:
         sl = slice(int(idx[p0]), int(idx[p1]) + 1)
         out_t = grid[sl]
@@ -571,7 +579,8 @@ def _run(
             for i, j in enumerate(range(p0, p1 + 1))
         ]
         h_mats = [
-            SegmentMatrices(M=st.M, K=st.K, P=h_loads[i], T=st.T, modes=held_modes[j], damping=held_zeta[j], label=st.label)
+            SegmentMatrices(M=st.M, K=st.K, P=h_loads[i], T=st.T, modes=held_modes[j], damping=held_zeta[j], label=st.label,
+                            omega_ends=ends_of(j))
             for i, (j, st) in enumerate(zip(range(p0, p1), held))
         ]
         callback = None
@@ -629,6 +638,7 @@ def _run(
             "split": split,
             "load": load,
             "hold": hold,
+            "frequencies": o.frequencies if drifting else "held",
             "acceleration_jumps_s": jump_times,
             "frame": frame,
             "geometric_stiffness": geometric,

@@ -81,6 +81,11 @@ class SegmentMatrices:
     damping
         Optional damping ratio of each of ``modes`` (n_red,), 1: the modal solver then takes
         these instead of its ``damping_ratio`` (Rayleigh and dashpots, `flexdyn.model.damping`).
+    omega_ends
+        Optional natural angular frequencies (rad/s, each (n_red,), ascending like ``modes``) of
+        the structure at the segment's start and end, when ``modes`` are those of its middle: the
+        modal solver then lets each mode's frequency drift along the segment (a quadratic through
+        the three values, `flexdyn.ked.modal_samples.drifting_samples`) instead of holding it.
 
     Notes
     -----
@@ -96,6 +101,7 @@ class SegmentMatrices:
     modes: tuple[FloatArray, FloatArray] | None = None
     label: str = ""
     damping: FloatArray | None = None
+    omega_ends: tuple[FloatArray, FloatArray] | None = None
 
     def __post_init__(self) -> None:
         owner = f"KED segment {self.label!r}" if self.label else "KED segment"
