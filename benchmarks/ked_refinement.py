@@ -44,7 +44,8 @@ def main() -> None:
     parser.add_argument("--levels", type=int, nargs="*", default=[40, 80, 160, 320, 640, 1280])
     parser.add_argument("--initial-state", default="undeformed")
     parser.add_argument("--hold", default="midpoint")
-    parser.add_argument("--frequencies", default="drifting")
+    parser.add_argument("--frequencies", default="held", choices=("held", "drifting"))
+
     args = parser.parse_args()
     mech, case, motion = study_motion(args.tau)
     cache: dict[str, Any] = {}

@@ -92,7 +92,7 @@ class KedOptions:
     split: Literal["quasi-static", "none"] = "quasi-static"
     load: Literal["linear", "constant"] = "linear"
     hold: Literal["midpoint", "start"] = "midpoint"
-    frequencies: Literal["drifting", "held"] = "drifting"
+    frequencies: Literal["drifting", "held"] = "held"
     n_frequencies: int = 6
     damping_ratio: float | None = None
     rayleigh_alpha: float | None = None
