@@ -35,7 +35,8 @@ def run(n_el: int, dt: float, steps: int) -> tuple[float, float, float, float, i
     traj = integrate_system(system, t_end=min(T_END, steps * dt), dt=dt)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     st = traj.stats
-    bw = system.pattern.bw if system.pattern is not None else -1
+    pattern = getattr(system, "pattern", None)  # (absent before the band path: the old code for comparisons)
+    bw = pattern.bw if pattern is not None else -1
     return (cpu / st.steps, wall / st.steps, st.newton_iterations / st.steps, st.factorizations / st.steps,
             system.n_tan + system.n_con, bw)
 

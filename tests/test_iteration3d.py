@@ -35,7 +35,6 @@ def test_band_holds_the_integrators_iteration_matrix(monkeypatch: pytest.MonkeyP
     G^T], [G T, 0]]`` of `flexdyn.nonlinear.integrator` at a random configuration, velocity and
     increment (round-off only: the same products summed in another order), and no entry of that
     matrix lies outside the band."""
-    monkeypatch.setattr(system3d, "DENSE_LIMIT", 0)
     s = System3D(MODELS[name]())
     assert s.pattern is not None
     q = s.integrate(s.initial_state()[0], 0.1 * RNG.normal(size=s.n_tan))
@@ -47,7 +46,7 @@ def test_band_holds_the_integrators_iteration_matrix(monkeypatch: pytest.MonkeyP
     # the dense formula, built from the dense path's own pieces
     K = s.stiffness(q)
     Cg = s.gyroscopic(v, tangent=True)[1]
-    C = Cg.toarray() + s.model.rayleigh_alpha * s.mass + s.model.rayleigh_beta * K
+    C = np.asarray(Cg) + s.model.rayleigh_alpha * s.mass + s.model.rayleigh_beta * K
     n, m = s.n_tan, s.n_con
     A = np.zeros((n + m, n + m))
     A[:n, :n] = s.mass + gp * C + bp * s.times_tangent_operator(K, dq)
@@ -66,7 +65,7 @@ def test_band_holds_the_integrators_iteration_matrix(monkeypatch: pytest.MonkeyP
     # entries up to ~1e6 (EA / L); summation order differs: 1e-15 relative to the largest entry
     assert np.abs(band - A[inside]).max() <= 1e-14 * np.abs(A).max()
     # the residual of the blocks path is the dense path's
-    monkeypatch.setattr(system3d, "DENSE_LIMIT", 10**9)
+    monkeypatch.setattr(system3d, "BAND_PATTERN", False)
     dense = System3D(MODELS[name]())
     r_d, g_d, G_d, _, _ = dense.evaluate(q, v, np.zeros(n), np.zeros(m), 0.2, tangent=True)
     assert np.abs(r_b - r_d).max() <= 1e-12 * max(1.0, np.abs(r_d).max())
@@ -79,12 +78,12 @@ def test_band_holds_the_integrators_iteration_matrix(monkeypatch: pytest.MonkeyP
 
 
 def test_banded_run_equals_the_dense_run_with_sliders(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A driven-slider model forced onto the band path runs as the dense path does (the same
+    """A driven-slider model on the band path runs as the dense path does (the same
     matrix, another LU: the Newton iterates differ by round-off, far below the 1e-8 tolerance)."""
     model = _arm_with_slider(True)
-    dense = simulate(model, t_end=0.05, dt=2e-3)
-    monkeypatch.setattr(system3d, "DENSE_LIMIT", 0)
     assert System3D(model).pattern is not None
     band = simulate(model, t_end=0.05, dt=2e-3)
+    monkeypatch.setattr(system3d, "BAND_PATTERN", False)
+    dense = simulate(model, t_end=0.05, dt=2e-3)
     assert np.abs(np.asarray(band["slider_position:sleeve"]) - np.asarray(dense["slider_position:sleeve"])).max() < 1e-10
     assert band.stats.newton_iterations == dense.stats.newton_iterations

@@ -99,19 +99,23 @@ def test_compose_is_the_lie_group_update() -> None:
 
 
 def test_sparse_tangent_path_gives_the_dense_path_trajectory(monkeypatch) -> None:
-    """Above the dense limit the 3D tangents are CSR and the tangent operator is applied as a
-    sparse product: forced on a small arm, the run equals the dense path's to round-off (the same
-    matrices, another LU)."""
+    """The three paths of the 3D iteration matrix give one trajectory on a small arm (the same
+    matrices, another LU: round-off): dense, CSR (above the dense limit, forced here; the
+    cylinders' path) and the fixed band pattern (the default)."""
     from flexdyn.nonlinear.spatial import system3d
     from flexdyn.nonlinear.spatial.simulate3d import simulate
     from flexdyn.studies.percussion import FlexibleSettings, build_flexible_model, load_percussion_model
 
     arm, _, _ = load_percussion_model()
     model = build_flexible_model(arm, FlexibleSettings(elements_per_link=(2, 1, 2, 1)))
+    band = simulate(model, t_end=0.05, dt=1e-3)  # the default: the fixed band pattern (`iteration3d`)
+    monkeypatch.setattr(system3d, "BAND_PATTERN", False)  # the dense and CSR paths (cylinders take them)
     dense = simulate(model, t_end=0.05, dt=1e-3)
     monkeypatch.setattr(system3d, "DENSE_LIMIT", 0)
-    assert system3d.System3D(model).sparse
+    assert system3d.System3D(model).sparse and system3d.System3D(model).pattern is None
     sparse = simulate(model, t_end=0.05, dt=1e-3)
     # Newton stops at 1e-8 of the 0.42 m scale; the two iterations differ by round-off only
     assert np.abs(np.asarray(sparse["point:tip"]) - np.asarray(dense["point:tip"])).max() < 1e-10
     assert sparse.stats.newton_iterations == dense.stats.newton_iterations
+    assert np.abs(np.asarray(band["point:tip"]) - np.asarray(dense["point:tip"])).max() < 1e-10
+    assert band.stats.newton_iterations == dense.stats.newton_iterations

@@ -44,6 +44,12 @@ IntArray = NDArray[np.int64]
 
 __all__ = ["Configuration", "System3D", "beam_frame"]
 
+# the iteration matrix of every model without cylinders on its fixed band pattern
+# (`flexdyn.nonlinear.spatial.iteration3d`; faster than the dense LU from the smallest arm on,
+# docs/decisions.md); False keeps the dense (up to `DENSE_LIMIT` unknowns) and CSR paths, which
+# the cylinders' tangents take and the tests use as the reference
+BAND_PATTERN = True
+
 
 @dataclass(frozen=True, slots=True)
 class Configuration:
@@ -237,10 +243,9 @@ class System3D:
         self._rot_cols = np.tile(rot, (1, 3)).ravel()
         tr = 6 * np.arange(self.n_nodes)[:, None] + np.arange(3)[None, :]
         self._tr_index = tr.ravel()
-        # large models without cylinders: the iteration matrix on a fixed band pattern
-        # (`flexdyn.nonlinear.spatial.iteration3d`; the cylinders keep the CSR path above)
+        # without cylinders: the iteration matrix on a fixed band pattern (`BAND_PATTERN`)
         self.pattern: IterationPattern | None = None
-        if self.sparse and not self.springs:
+        if BAND_PATTERN and not self.springs:
             self.pattern = IterationPattern(self.n_nodes, self.conn, self._row_nodes(), self.mass)
 
     def _row_nodes(self) -> list[tuple[int, ...]]:
