@@ -26,8 +26,9 @@ Newton on the unknown accelerations ``vdot_u`` and the multipliers, with the ite
 quadratic when the nodes turn by ``h |W|`` per step) and the constraint rows divided by
 ``beta'`` (Bottasso, Bauchau & Cardona 2007), so the matrix stays well conditioned as h -> 0.
 The matrix is factorised (dense LAPACK LU up to `DENSE_LIMIT` unknowns, sparse SuperLU above:
-the matrix is banded along the beams) and reused over the iterations and up to ``reuse_steps``
-steps of the same size (modified Newton), refreshed as soon as an iteration contracts by less
+the matrix is banded along the beams; a problem may assemble and factorise it itself,
+`StepProblem.factor_iteration_matrix`: the spatial engine's fixed band pattern) and reused over
+the iterations and up to ``reuse_steps`` steps of the same size (modified Newton), refreshed as soon as an iteration contracts by less
 than `CONTRACTION_LIMIT`, after a slow step, and before any retry. A step whose Newton
 iteration fails is retried as two half steps, down to ``max_halvings``; then a `SolverError`
 names the time, step, residual and the element or joint of the largest residual.
