@@ -53,7 +53,7 @@ class ErrorEstimate:
 
     def failure_message(self, capped: bool) -> str:
         more = (
-            "the refinement reached KED's sample budget (flexdyn.ked.simulate.MAX_GRID_VALUES): some damping"
+            "the refinement reached KED's memory budget (flexdyn.ked.simulate.MAX_INSTANT_VALUES): some damping"
             if capped
             else f"more segments (--segments {2 * self.segments} or more)"
         )

@@ -81,7 +81,7 @@ from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion
 FloatArray = NDArray[np.float64]
 Frame = Literal["co-rotated", "global"]
 
-__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "refined_motion"]
+__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times"]
 
 def _reduced(states: list[StructureState], which: str) -> tuple[FloatArray, FloatArray]:
     """``(T, T^T A T)`` stacked over ``states``, ``A`` their ``M`` or ``K`` (symmetrised)."""
@@ -220,6 +220,40 @@ def prepared_states(
     return states
 
 
+def segment_times(grid: FloatArray, n_segments: int, jumps: NDArray[np.int64]
+                  ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Segment boundaries, their middles and which segments are jump intervals.
+
+    The boundaries are at exact uniform times ``t_0 + (t_N - t_0) k / n`` (not on the rigid
+    grid), so that the boundaries and middles of ``n`` segments are the boundaries of ``2 n``,
+    bit for bit: the self-check's doublings then reuse every prepared instant of the level
+    before (`run_ked_checked`). Each grid interval across which the rigid accelerations jump
+    (``jumps``, `acceleration_jumps`) is one segment of its own; uniform boundaries inside it or
+    closer than a quarter segment to it are dropped (no slivers). Returns ``(boundaries (n+1,),
+    middles (n,), is_jump (n,))``; the middles of uniform segments are exact too."""
+    t0, t1 = float(grid[0]), float(grid[-1])
+    span = t1 - t0
+    n = int(n_segments)
+    uniform = t0 + span * (np.arange(n + 1) / n)
+    uniform[-1] = t1
+    if len(jumps) == 0:
+        return uniform, t0 + span * (np.arange(1, 2 * n, 2) / (2 * n)), np.zeros(n, dtype=bool)
+    ja, jb = grid[jumps], grid[jumps + 1]
+    quarter = 0.25 * span / n
+    near = np.any((uniform[:, None] > ja[None, :] - quarter) & (uniform[:, None] < jb[None, :] + quarter), axis=1)
+    seg = np.unique(np.concatenate([uniform[~near], ja, jb]))
+    is_jump = np.zeros(len(seg) - 1, dtype=bool)
+    k = np.searchsorted(seg, ja)
+    is_jump[k] = seg[k + 1] == jb
+    mid = 0.5 * (seg[:-1] + seg[1:])
+    # segments between two consecutive uniform boundaries take the lattice's exact middle
+    pos = np.searchsorted(uniform, seg)
+    on_lattice = (pos <= n) & (uniform[np.minimum(pos, n)] == seg)
+    lattice_seg = on_lattice[:-1] & on_lattice[1:] & (pos[1:] == pos[:-1] + 1)
+    mid[lattice_seg] = t0 + span * ((2 * pos[:-1][lattice_seg] + 1) / (2 * n))
+    return seg, mid, is_jump
+
+
 def _motion_at(rigid: RigidMotion, times: FloatArray) -> tuple[RigidMotion, NDArray[np.int64]]:
     """``(motion, rows)`` with ``motion.time[rows] == times``: the rigid motion itself where every
     instant is a grid sample, else its dense output (`flexdyn.rigid.dense_output`) there."""
@@ -325,7 +359,7 @@ def run_ked(
 ) -> KedRun:
     """One KED run with ``options`` (default `KedOptions()`), without the self-check: the raw
     `KedRun` (see `simulate_ked`; ``n_segments=None`` takes the segments from the bodies'
-    rotations, at most the rigid grid's intervals)."""
+    rotations)."""
     o = options if options is not None else KedOptions()
     case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
     return _run(mechanism, case_obj, o, rigid=rigid, n_segments=o.n_segments, n_modes=o.n_modes, reactions=o.reactions,
@@ -380,27 +414,23 @@ def _run(
     if n_t < 2:
         raise ModelError(f"KED: case '{case_obj.name}' has {n_t} time samples; need at least 2")
     capped = False
-    if n_segments is None:  # from the bodies' rotations (flexdyn.ked.resolution), on the grid
-        wanted = segments_for_motion(rigid, o.max_rotation)
-        n_seg = min(wanted, n_t - 1)
-        capped = n_seg < wanted
+    if n_segments is None:  # from the bodies' rotations (flexdyn.ked.resolution)
+        n_seg = segments_for_motion(rigid, o.max_rotation)
     else:
         n_seg = int(n_segments)
-    if not 1 <= n_seg <= n_t - 1:
-        raise ModelError(f"KED: n_segments = {n_segments!r} must lie in [1, {n_t - 1}] (the rigid grid's intervals)")
+    if n_seg < 1:
+        raise ModelError(f"KED: n_segments = {n_segments!r} must be at least 1")
     jumps = acceleration_jumps(rigid.qdd)
-    uniform = np.round(np.linspace(0, n_t - 1, n_seg + 1)).astype(np.int64)
-    idx = np.unique(np.concatenate([uniform, jumps, jumps + 1]))
-    seg_t = grid[idx]
+    seg_t, uniform_mid, is_jump = segment_times(grid, n_seg, jumps)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=2 * len(idx), desc=f"ked {case_obj.name} ({structure.n_dof} DOF)", unit="seg", leave=False, disable=None)
+        bar = tqdm(total=2 * len(seg_t), desc=f"ked {case_obj.name} ({structure.n_dof} DOF)", unit="seg", leave=False, disable=None)
 
     # matrices are held at each segment's middle (second order in the segment length; off the
     # grid, the rigid motion's dense output gives the instant), loads are taken at the boundaries
-    mid_t = 0.5 * (seg_t[:-1] + seg_t[1:]) if hold == "midpoint" else seg_t[:-1].copy()
+    mid_t = uniform_mid if hold == "midpoint" else seg_t[:-1].copy()
     every_t = np.unique(np.concatenate([seg_t, mid_t]))
     dashpots = np.array([damping.cylinder_damping(c.name) for c in structure.cyl_flex])
     dashpots_on = bool(np.any(dashpots > 0))
@@ -428,7 +458,7 @@ def _run(
         damped = damping.modal_ratio > 0 or damping.rayleigh or dashpots_on
         choose_modes = (solver == "modal" and "n_modes" not in solver_options and mode_cutoff is not None
                         and not broadband_start(rigid, jumps, "undeformed" if state_file is not None else initial_state))
-        jump_ends = np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1))
+        jump_ends = np.flatnonzero(is_jump)
         drifting = solver == "modal" and hold == "midpoint" and o.frequencies == "drifting"
         if solver == "modal":
             fill(mid_t, "modes")
@@ -454,22 +484,25 @@ def _run(
     zetas = [ratios_of.get(float(t)) for t in seg_t]
     modes_all = [known[float(t)].get("modes") for t in every_t]
     if bar is not None:
-        bar.update(len(idx))
+        bar.update(len(seg_t))
     build_time = _time.perf_counter() - build_start
 
     # pieces: runs of segments between acceleration jumps; a jump interval is one plain segment
-    jump_seg = set(int(j) for j in np.flatnonzero(np.isin(idx[:-1], jumps) & (np.diff(idx) == 1)))
+    jump_seg = set(int(j) for j in np.flatnonzero(is_jump))
     pieces: list[tuple[int, int, str]] = []  # (first boundary, last boundary, "split"|"plain"|"jump")
     smooth = "split" if split == "quasi-static" else "plain"
     j0 = 0
-    for j in range(len(idx) - 1):
+    for j in range(len(seg_t) - 1):
         if j in jump_seg:
             if j > j0:
                 pieces.append((j0, j, smooth))
             pieces.append((j, j + 1, "jump"))
             j0 = j + 1
-    if j0 < len(idx) - 1:
-        pieces.append((j0, len(idx) - 1, smooth))
+    if j0 < len(seg_t) - 1:
+        pieces.append((j0, len(seg_t) - 1, smooth))
+    # the output samples of each piece: the grid's samples from its first to its last boundary
+    first_row = np.searchsorted(grid, seg_t, side="left")
+    last_row = np.searchsorted(grid, seg_t, side="right") - 1
 
     n = structure.n_dof
     z = np.zeros((n_t, n))
@@ -512,7 +545,7 @@ def _run(
         return (a[0], b[0]) if drifting and a is not None and b is not None else None
 
     for p0, p1, kind in pieces:
-        sl = slice(int(idx[p0]), int(idx[p1]) + 1)
+        sl = slice(int(first_row[p0]), int(last_row[p1]) + 1)
         out_t = grid[sl]
         times_p = seg_t[p0 : p1 + 1]
         if kind == "jump":
@@ -612,12 +645,12 @@ def _run(
     omega = np.vstack(omegas)
     stats = SolverStats(
         steps=steps,
-        factorizations=fac + len(idx),
+        factorizations=fac + len(seg_t),
         eigensolves=eig,
         wall_time_s=_time.perf_counter() - start,
         success=True,
         message=(
-            f"KED {solver}: {len(idx) - 1} segments in {len(pieces)} piece(s), {structure.n_dof} DOF "
+            f"KED {solver}: {len(seg_t) - 1} segments in {len(pieces)} piece(s), {structure.n_dof} DOF "
             f"({states[0].T.shape[1]} free), "
             f"structure {build_time:.3f} s"
         ),
@@ -634,7 +667,7 @@ def _run(
             "solver": solver,
             "initial_state": initial_state if state_file is None else "state_file",
             "state_file": None if state_file is None else str(state_file),
-            "n_segments": len(idx) - 1,
+            "n_segments": len(seg_t) - 1,
             "split": split,
             "load": load,
             "hold": hold,
@@ -782,33 +815,11 @@ def point_deviations(run: KedRun) -> dict[str, FloatArray]:
     return {p: point_displacements(run.structure, run.rigid.q, run.z, p) for p in run.structure.mechanism.points}
 
 
-#: the finest rigid grid the self-check may resample to, in samples times DOFs (each of z, z',
-#: z'' and the static sag then takes at most ~100 MB)
-MAX_GRID_VALUES = 12_000_000
-
-
-def refined_motion(rigid: RigidMotion, n_segments: int) -> tuple[RigidMotion, int]:
-    """The rigid motion on a grid with room for ``n_segments`` (segment boundaries are grid
-    samples): each interval of ``rigid``'s grid cut into ``f`` equal ones by its dense output
-    (`flexdyn.rigid.dense_output`), ``f`` the smallest factor that gives ``n_segments``
-    intervals; returns ``(motion, f)`` (``rigid`` itself for ``f = 1``). Every ``f``-th sample of
-    the refined grid is a sample of the original one."""
-    n_int = len(rigid.time) - 1
-    f = max(1, -(-int(n_segments) // n_int))
-    if f == 1:
-        return rigid, 1
-    t = rigid.time
-    frac = np.arange(f) / f
-    fine = np.concatenate([(t[:-1, None] + frac[None, :] * np.diff(t)[:, None]).ravel(), t[-1:]])
-    return resample_motion(rigid, fine), f
-
-
-def _subsampled(run: KedRun, rigid: RigidMotion, f: int) -> KedRun:
-    """A run on a refined grid (`refined_motion`) back on ``rigid``'s grid (every ``f``-th sample)."""
-    if f == 1:
-        return run
-    pick = slice(None, None, f)
-    return dataclasses.replace(run, rigid=rigid, time=run.time[pick], elastic={k: v[pick] for k, v in run.elastic.items()})
+#: the prepared instants the self-check may keep, in matrix entries (~1 GB): each instant holds
+#: `INSTANT_MATRICES` (n_dof x n_dof) matrices (M, K, T, the modes) and a run of n segments
+#: has 2 n instants; this caps the default refinement
+MAX_INSTANT_VALUES = 120_000_000
+INSTANT_MATRICES = 4
 
 
 def run_ked_checked(
@@ -824,14 +835,13 @@ def run_ked_checked(
     half the segments (same modes, same rigid motion) and the change of the named points'
     deviations estimates its error. With the default segments (``n_segments=None``) the segments
     are doubled until the estimate is within ``tolerance``; each doubling's half-segment twin is
-    the run before it. Where the rigid grid has no room for the segments (a sample at each
-    segment's middle), KED runs on the rigid motion's dense output (`refined_motion`) and
-    reports on the case's grid. ``check="error"`` raises `SolverError` if the estimate stays
-    above the tolerance (naming the point, its member, the time and the remedy); ``"warn"``
-    returns the run marked unsuccessful (and warns); ``"off"`` skips the check; ``"auto"``
-    (default) is ``"error"`` for the default segments and ``"warn"`` for segments the caller
-    chose (a sweep over a fixed segment count keeps its rows, each marked) or when the sample
-    budget (`MAX_GRID_VALUES`) caps the refinement. Joint forces (``reactions``) are computed
+    the run before it, whose instants it reuses (`segment_times`). ``check="error"`` raises
+    `SolverError` if the estimate stays above the tolerance (naming the point, its member, the
+    time and the remedy); ``"warn"`` returns the run marked unsuccessful (and warns); ``"off"``
+    skips the check; ``"auto"`` (default) is ``"error"`` for the default segments and ``"warn"``
+    for segments the caller chose (a sweep over a fixed segment count keeps its rows, each
+    marked) or when the memory budget of the prepared instants (`MAX_INSTANT_VALUES`) caps the
+    refinement. Joint forces (``reactions``) are computed
     for the returned run only. ``cache``: a dict kept by the caller across runs on the same
     rigid motion (structures and prepared instants are shared; several flexibility choices or
     initial states of one case then build each instant once)."""
@@ -846,25 +856,22 @@ def run_ked_checked(
     if len(rigid.time) < 2:
         raise ModelError(f"KED: case '{case_obj.name}' has {len(rigid.time)} time samples; need at least 2")
     n_dof_guess = 3 * len(mechanism.bodies)  # a lower bound until the structure is built
-    # the runs share the structure and, per grid, the prepared instants (a half-segment run's
-    # instants are mostly the full run's boundaries)
-    caches: dict[int, dict[str, Any]] = {1: {} if cache is None else cache}
-    structures = caches[1].setdefault("structures", {})
+    # the runs share the structure and the prepared instants: the boundaries and middles of n
+    # segments are the boundaries of 2 n (`segment_times`)
+    shared: dict[str, Any] = {} if cache is None else cache
     n_dof = n_dof_guess
 
-    def budget() -> int:
-        return max(1, MAX_GRID_VALUES // max(n_dof, 1) - 1)
+    def budget() -> int:  # segments whose prepared instants fit the memory budget
+        return max(1, MAX_INSTANT_VALUES // (INSTANT_MATRICES * max(n_dof, 1) ** 2 * 2))
 
     n_modes = o.n_modes
 
     def run_at(n: int) -> KedRun:
         nonlocal n_dof
-        motion, f = refined_motion(rigid, n)
-        out = _run(mechanism, case_obj, o, rigid=motion, n_segments=n, n_modes=n_modes, reactions=False,
-                   cache=caches.setdefault(f, {"structures": structures}), progress=progress)
+        out = _run(mechanism, case_obj, o, rigid=rigid, n_segments=n, n_modes=n_modes, reactions=False,
+                   cache=shared, progress=progress)
         n_dof = out.structure.n_dof
-        out.options["rigid_grid_refinement"] = f
-        return _subsampled(out, rigid, f)
+        return out
 
     n_first = n_segments if n_segments is not None else segments_for_motion(rigid, o.max_rotation)
     run = run_at(min(int(n_first), budget()) if n_segments is None else int(n_first))
