@@ -124,11 +124,12 @@ class CaseSpec:
 
 
 #: wall time of each case (rigid + every KED variant) and of the second opinion, s: the order in
-#: which the pool starts them, longest first (measured serially on main at d43f1f4, 08:37 UTC,
-#: load ~1; the undeformed-start runs make the lifts' cost grow slower than their duration).
-#: Only the order matters; a case not listed goes by its duration.
-EXPECTED_COST_S = {"lifting_tau20": 1.0, "lifting_tau50": 1.9, "lifting_tau100": 2.1, "lifting_tau200": 2.0,
-                   "leaning_lowest": 0.45, "leaning_middle": 0.45, "leaning_highest": 0.45, "second_opinion": 1.3}
+#: which the pool starts them, longest first (benchmarks/forging_study.py, pieces run one after
+#: the other, median of 3; main at 5b28def, 09:11 UTC, load ~2-3; the undeformed-start runs make
+#: the lifts' cost grow slower than their duration). Only the order matters; a piece not listed
+#: goes by its duration.
+EXPECTED_COST_S = {"lifting_tau20": 1.05, "lifting_tau50": 2.38, "lifting_tau100": 2.56, "lifting_tau200": 2.61,
+                   "leaning_lowest": 0.53, "leaning_middle": 0.54, "leaning_highest": 0.45, "second_opinion": 0.61}
 
 
 def _resolution(quick: bool) -> tuple[int, float]:
