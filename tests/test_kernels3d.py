@@ -119,3 +119,23 @@ def test_sparse_tangent_path_gives_the_dense_path_trajectory(monkeypatch) -> Non
     assert sparse.stats.newton_iterations == dense.stats.newton_iterations
     assert np.abs(np.asarray(band["point:tip"]) - np.asarray(dense["point:tip"])).max() < 1e-10
     assert band.stats.newton_iterations == dense.stats.newton_iterations
+
+
+def test_compiled_strain_energies_equal_the_numpy_element() -> None:
+    """`System3D.energies` (compiled, all samples at once) against `System3D.strain_energy` (the
+    NumPy element) on configurations with node rotations up to ~1.5 rad and strains from 1e-6
+    up: the same formulas, so round-off only (the axial strain y/L - 1 cancels: ~1e-16 / strain
+    relative; 1e-9 relative to the sample's energy is far above that and far below any error)."""
+    from flexdyn.nonlinear.spatial.simulate3d import System3D
+    from flexdyn.studies.percussion import FlexibleSettings, build_flexible_model, load_percussion_model
+
+    arm, _, _ = load_percussion_model()
+    system = System3D(build_flexible_model(arm, FlexibleSettings(elements_per_link=(3, 1, 3, 2))))
+    rng = np.random.default_rng(7)
+    q0 = system.initial_state()[0]
+    qs = [system.integrate(q0, s * rng.normal(size=system.n_tan)) for s in (1e-6, 1e-3, 0.05, 0.5)]
+    _, strain, _ = system.energies(qs, np.zeros((len(qs), system.n_tan)))
+    numpy_path = np.array([system.strain_energy(q) for q in qs])
+    assert np.all(numpy_path > 0)
+    assert np.abs(strain - numpy_path).max() <= 1e-9 * numpy_path.max() and np.all(
+        np.abs(strain - numpy_path) <= 1e-9 * numpy_path)

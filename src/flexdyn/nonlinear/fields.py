@@ -78,11 +78,12 @@ def _key(anchor: Any) -> tuple[str, str | None, tuple[float, ...]]:
 
 
 def _rotvec(R: FloatArray) -> FloatArray:
-    """Rotation vectors of rotation matrices (..., 3, 3)."""
-    from scipy.spatial.transform import Rotation
+    """Rotation vectors of rotation matrices (..., 3, 3): the spatial engine's `log_so3` (its
+    matrices are orthonormal to round-off; scipy's `Rotation.from_matrix` re-orthonormalised
+    them at 5x the cost)."""
+    from flexdyn.nonlinear.spatial.rotations import log_so3
 
-    flat = R.reshape(-1, 3, 3)
-    return np.asarray(Rotation.from_matrix(flat).as_rotvec()).reshape(*R.shape[:-2], 3)
+    return log_so3(R)
 
 
 def system_fields(

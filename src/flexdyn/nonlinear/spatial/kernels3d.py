@@ -419,3 +419,52 @@ def joint_rows(x: FloatArray, R: FloatArray, ia: IntArray, ib: IntArray, d_a: Fl
                 G[r0 + 3 + row, ob + 3 + k] = -cb[k]
                 if not ground:
                     G[r0 + 3 + row, oa + 3 + k] = ca[k]
+
+
+@_jit
+def strain_energies(x: FloatArray, R: FloatArray, conn: IntArray, L0: FloatArray, CG: FloatArray, CK: FloatArray,
+                    out: FloatArray) -> None:  # pragma: no cover - compiled
+    """Strain energy (J) of all elements at every sample: ``x`` (n_t, n_nodes, 3), ``R`` (n_t,
+    n_nodes, 3, 3), ``out`` (n_t,); `flexdyn.nonlinear.spatial.beam3d.strain_energy` summed
+    over the elements (the same strains as `_element`)."""
+    Q, E, Rm = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    half, y = np.empty(3), np.empty(3)
+    for s in range(x.shape[0]):
+        total = 0.0
+        for e in range(conn.shape[0]):
+            i, j = conn[e, 0], conn[e, 1]
+            R1, R2 = R[s, i], R[s, j]
+            for a_ in range(3):
+                for b_ in range(3):
+                    Q[a_, b_] = R1[0, a_] * R2[0, b_] + R1[1, a_] * R2[1, b_] + R1[2, a_] * R2[2, b_]
+            psi = _log(Q)
+            t = max(math.sqrt(psi[0] * psi[0] + psi[1] * psi[1] + psi[2] * psi[2]), 1e-30)
+            h = 0.5 * t
+            sh, ch, sq = math.sin(h), math.cos(h), math.sin(0.5 * h)
+            a = sh / h
+            b = 2.0 * sq * sq / (h * h)
+            for k in range(3):
+                half[k] = 0.5 * psi[k]
+            for a_ in range(3):
+                for b_ in range(3):
+                    E[a_, b_] = b * half[a_] * half[b_]
+                E[a_, a_] += ch
+            E[0, 1] -= a * half[2]
+            E[1, 0] += a * half[2]
+            E[0, 2] += a * half[1]
+            E[2, 0] -= a * half[1]
+            E[1, 2] -= a * half[0]
+            E[2, 1] += a * half[0]
+            for a_ in range(3):
+                for b_ in range(3):
+                    Rm[a_, b_] = R1[a_, 0] * E[0, b_] + R1[a_, 1] * E[1, b_] + R1[a_, 2] * E[2, b_]
+            inv = 1.0 / L0[e]
+            w = 0.0
+            for k in range(3):
+                y[k] = (Rm[0, k] * (x[s, j, 0] - x[s, i, 0]) + Rm[1, k] * (x[s, j, 1] - x[s, i, 1])
+                        + Rm[2, k] * (x[s, j, 2] - x[s, i, 2]))
+                gam = y[k] * inv - (1.0 if k == 0 else 0.0)
+                kap = psi[k] * inv
+                w += CG[e, k] * gam * gam + CK[e, k] * kap * kap
+            total += 0.5 * L0[e] * w
+        out[s] = total

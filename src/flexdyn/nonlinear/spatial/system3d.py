@@ -666,12 +666,10 @@ class System3D:
         if len(self.L0) == 0:
             return kinetic, np.zeros(len(qs)), gravity
         R = np.stack([q.R for q in qs])
-        c = self.conn
-        n_t = len(qs)
-        e = beam3d.strain_energy(x[:, c[:, 0]].reshape(-1, 3), x[:, c[:, 1]].reshape(-1, 3),
-                                 R[:, c[:, 0]].reshape(-1, 3, 3), R[:, c[:, 1]].reshape(-1, 3, 3),
-                                 np.tile(self.L0, n_t), np.tile(self.CG, (n_t, 1)), np.tile(self.CK, (n_t, 1)))
-        return kinetic, e.reshape(n_t, -1).sum(axis=1), gravity
+        strain = np.empty(len(qs))
+        # compiled (the NumPy element over n_t n_el batches was ~40 % of the post-processing)
+        kernels3d.strain_energies(x, R, self.conn, self.L0, self.CG, self.CK, strain)
+        return kinetic, strain, gravity
 
     def section_force_history(self, qs: list[Configuration], vs: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Section forces over a trajectory, all time steps in one vectorised pass.
