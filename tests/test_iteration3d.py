@@ -87,3 +87,16 @@ def test_banded_run_equals_the_dense_run_with_sliders(monkeypatch: pytest.Monkey
     dense = simulate(model, t_end=0.05, dt=2e-3)
     assert np.abs(np.asarray(band["slider_position:sleeve"]) - np.asarray(dense["slider_position:sleeve"])).max() < 1e-10
     assert band.stats.newton_iterations == dense.stats.newton_iterations
+
+
+def test_a_mass_entry_off_the_pattern_is_refused() -> None:
+    """The pattern holds the mass only on node and element blocks; a coupling between two nodes
+    no element joins would be dropped silently, so it is an error."""
+    from flexdyn.nonlinear.spatial.iteration3d import IterationPattern
+
+    conn = np.array([[0, 1], [1, 2]], dtype=np.int64)
+    mass = np.eye(18)
+    IterationPattern(3, conn, [(0,), (0, 2)], mass)  # on the pattern: accepted
+    mass[0, 12] = mass[12, 0] = 0.1  # nodes 0 and 2: no element between them
+    with pytest.raises(ValueError, match="outside the element and node blocks"):
+        IterationPattern(3, conn, [(0,), (0, 2)], mass)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from flexdyn.nonlinear import banded
@@ -105,12 +106,14 @@ class IterationPattern:
         self.con_upper = pos(cdofs, crow)
         # the mass on the band (its entries on the element and node blocks)
         mass_band = np.zeros(self.shape[0] * self.n)
-        covered = np.zeros((n_tan, n_tan), dtype=bool)
-        covered[edofs[:, :, None], edofs[:, None, :]] = True
-        covered[ndofs[:, :, None], ndofs[:, None, :]] = True
-        if np.any(mass[~covered] != 0.0):
-            raise ValueError("IterationPattern: the mass matrix has entries outside the element and node blocks")
         r, c = np.nonzero(mass)
+        # every mass entry must join a node to itself or to an element neighbour
+        pairs = sp.coo_matrix((np.ones(2 * len(conn) + n_nodes),
+                               (np.concatenate((conn[:, 0], conn[:, 1], np.arange(n_nodes))),
+                                np.concatenate((conn[:, 1], conn[:, 0], np.arange(n_nodes))))),
+                              shape=(n_nodes, n_nodes)).tocsr()
+        if r.size and np.any(np.asarray(pairs[r // 6, c // 6]).ravel() == 0.0):
+            raise ValueError("IterationPattern: the mass matrix has entries outside the element and node blocks")
         mass_band[pos(r, c)] = mass[r, c]
         self.mass_band = mass_band
 
