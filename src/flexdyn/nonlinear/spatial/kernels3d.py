@@ -129,11 +129,11 @@ def _log(Q: FloatArray) -> FloatArray:  # pragma: no cover - compiled
 
 
 @_jit
-def _element(x1: FloatArray, x2: FloatArray, R1: FloatArray, R2: FloatArray, L0: float, CG: FloatArray,
-             CK: FloatArray, f: FloatArray, K: FloatArray, tangent: bool, Q: FloatArray, E: FloatArray,
-             Rm: FloatArray, w: FloatArray) -> None:  # pragma: no cover - compiled
-    """Forces ``f`` (12,) and, with ``tangent``, the tangent ``K`` (12, 12) of one element.
-    ``Q``, ``E``, ``Rm`` (3, 3) and ``w`` (10, 3) are scratch space (no allocation on the force path)."""
+def _relative_rotation(R1: FloatArray, R2: FloatArray, Q: FloatArray
+                       ) -> tuple[FloatArray, float, float, float, float, float, float, float]:  # pragma: no cover
+    """``psi = log(Q)``, ``Q = R1^T R2`` (into ``Q``), and the half-angle terms of the element:
+    ``t = |psi|`` (floored at 1e-30), ``h = t/2``, ``sin h``, ``cos h``, ``sin(h/2)``,
+    ``a = sin h / h``, ``b = 2 sin^2(h/2) / h^2``."""
     for i in range(3):
         for j in range(3):
             Q[i, j] = R1[0, i] * R2[0, j] + R1[1, i] * R2[1, j] + R1[2, i] * R2[2, j]
@@ -141,22 +141,14 @@ def _element(x1: FloatArray, x2: FloatArray, R1: FloatArray, R2: FloatArray, L0:
     t = max(math.sqrt(psi[0] * psi[0] + psi[1] * psi[1] + psi[2] * psi[2]), 1e-30)
     h = 0.5 * t
     sh, ch, sq = math.sin(h), math.cos(h), math.sin(0.5 * h)
-    a = sh / h
-    b = 2.0 * sq * sq / (h * h)
-    # k and d by their series at small angles: the closed forms cancel (absolute error eps/h^2),
-    # harmless in the forces (they multiply terms ~h^2) but not in the tangent (terms ~h)
-    if h < _SERIES_HALF:
-        k = 1.0 / 6.0 - h * h / 120.0 + h * h * h * h / 5040.0
-    else:
-        k = (h - sh) / (h * h * h)
-    if t < _SERIES_FULL:
-        d = 1.0 / 12.0 + t * t / 720.0 + t * t * t * t / 30240.0
-    else:
-        d = 1.0 / (t * t) - ch / (sh * 2.0 * t)
-    half, y, n, m, g_m, hg, g_psi, pg, ppg, fx2 = w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9]
-    for i in range(3):
-        half[i] = 0.5 * psi[i]
-    # E = exp(psi/2) = cos h I + a hat(psi/2) + b (psi/2)(psi/2)^T
+    return psi, t, h, sh, ch, sq, sh / h, 2.0 * sq * sq / (h * h)
+
+
+@_jit
+def _mid_frame(x1: FloatArray, x2: FloatArray, R1: FloatArray, half: FloatArray, a: float, b: float, ch: float,
+               E: FloatArray, Rm: FloatArray, y: FloatArray) -> None:  # pragma: no cover - compiled
+    """``E = exp(psi/2) = cos h I + a hat(psi/2) + b (psi/2)(psi/2)^T`` (``half = psi/2``),
+    the mid-element frame ``Rm = R1 E`` and ``y = Rm^T (x2 - x1)``, into ``E``, ``Rm``, ``y``."""
     for i in range(3):
         for j in range(3):
             E[i, j] = b * half[i] * half[j]
@@ -170,9 +162,33 @@ def _element(x1: FloatArray, x2: FloatArray, R1: FloatArray, R2: FloatArray, L0:
     for i in range(3):
         for j in range(3):
             Rm[i, j] = R1[i, 0] * E[0, j] + R1[i, 1] * E[1, j] + R1[i, 2] * E[2, j]
-    inv = 1.0 / L0
     for i in range(3):
         y[i] = Rm[0, i] * (x2[0] - x1[0]) + Rm[1, i] * (x2[1] - x1[1]) + Rm[2, i] * (x2[2] - x1[2])
+
+
+@_jit
+def _element(x1: FloatArray, x2: FloatArray, R1: FloatArray, R2: FloatArray, L0: float, CG: FloatArray,
+             CK: FloatArray, f: FloatArray, K: FloatArray, tangent: bool, Q: FloatArray, E: FloatArray,
+             Rm: FloatArray, w: FloatArray) -> None:  # pragma: no cover - compiled
+    """Forces ``f`` (12,) and, with ``tangent``, the tangent ``K`` (12, 12) of one element.
+    ``Q``, ``E``, ``Rm`` (3, 3) and ``w`` (10, 3) are scratch space (no allocation on the force path)."""
+    psi, t, h, sh, ch, sq, a, b = _relative_rotation(R1, R2, Q)
+    # k and d by their series at small angles: the closed forms cancel (absolute error eps/h^2),
+    # harmless in the forces (they multiply terms ~h^2) but not in the tangent (terms ~h)
+    if h < _SERIES_HALF:
+        k = 1.0 / 6.0 - h * h / 120.0 + h * h * h * h / 5040.0
+    else:
+        k = (h - sh) / (h * h * h)
+    if t < _SERIES_FULL:
+        d = 1.0 / 12.0 + t * t / 720.0 + t * t * t * t / 30240.0
+    else:
+        d = 1.0 / (t * t) - ch / (sh * 2.0 * t)
+    half, y, n, m, g_m, hg, g_psi, pg, ppg, fx2 = w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9]
+    for i in range(3):
+        half[i] = 0.5 * psi[i]
+    _mid_frame(x1, x2, R1, half, a, b, ch, E, Rm, y)
+    inv = 1.0 / L0
+    for i in range(3):
         n[i] = CG[i] * y[i] * inv
         m[i] = CK[i] * psi[i] * inv
     n[0] -= CG[0]
@@ -433,36 +449,14 @@ def strain_energies(x: FloatArray, R: FloatArray, conn: IntArray, L0: FloatArray
         total = 0.0
         for e in range(conn.shape[0]):
             i, j = conn[e, 0], conn[e, 1]
-            R1, R2 = R[s, i], R[s, j]
-            for a_ in range(3):
-                for b_ in range(3):
-                    Q[a_, b_] = R1[0, a_] * R2[0, b_] + R1[1, a_] * R2[1, b_] + R1[2, a_] * R2[2, b_]
-            psi = _log(Q)
-            t = max(math.sqrt(psi[0] * psi[0] + psi[1] * psi[1] + psi[2] * psi[2]), 1e-30)
-            h = 0.5 * t
-            sh, ch, sq = math.sin(h), math.cos(h), math.sin(0.5 * h)
-            a = sh / h
-            b = 2.0 * sq * sq / (h * h)
+            R1 = R[s, i]
+            psi, _, _, _, ch, _, a, b = _relative_rotation(R1, R[s, j], Q)
             for k in range(3):
                 half[k] = 0.5 * psi[k]
-            for a_ in range(3):
-                for b_ in range(3):
-                    E[a_, b_] = b * half[a_] * half[b_]
-                E[a_, a_] += ch
-            E[0, 1] -= a * half[2]
-            E[1, 0] += a * half[2]
-            E[0, 2] += a * half[1]
-            E[2, 0] -= a * half[1]
-            E[1, 2] -= a * half[0]
-            E[2, 1] += a * half[0]
-            for a_ in range(3):
-                for b_ in range(3):
-                    Rm[a_, b_] = R1[a_, 0] * E[0, b_] + R1[a_, 1] * E[1, b_] + R1[a_, 2] * E[2, b_]
+            _mid_frame(x[s, i], x[s, j], R1, half, a, b, ch, E, Rm, y)
             inv = 1.0 / L0[e]
             w = 0.0
             for k in range(3):
-                y[k] = (Rm[0, k] * (x[s, j, 0] - x[s, i, 0]) + Rm[1, k] * (x[s, j, 1] - x[s, i, 1])
-                        + Rm[2, k] * (x[s, j, 2] - x[s, i, 2]))
                 gam = y[k] * inv - (1.0 if k == 0 else 0.0)
                 kap = psi[k] * inv
                 w += CG[e, k] * gam * gam + CK[e, k] * kap * kap
