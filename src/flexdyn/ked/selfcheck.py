@@ -1,19 +1,28 @@
-"""Every KED run estimates its own discretisation error (issue 11).
+"""Every KED run estimates its own discretisation error (issue 11, issue 15).
 
-The run is repeated with half the segments (same modes, same rigid motion) and the named
-points' elastic deviations of the two runs are compared. For a method of order ``p`` in the
-segment length, the error of the fine run is asymptotically ``|d_N - d_{N/2}| / (2^p - 1)``;
-the midpoint-held recursion is second order (``p = 2``, docs/validation.md: error ratios 4.8
-and 5.4 on halving), so the estimate is the change over 3. Before the asymptotic range the
-change is larger than that, and so is the estimate: it errs on the safe side.
+The run is repeated with half and a quarter of the segments (same modes, same rigid motion) and
+the named points' elastic deviations are compared. With ``c_1 = max |d_N - d_{N/2}|`` and
+``c_2 = max |d_{N/2} - d_{N/4}|`` (relative to the peak deviation of the run), the observed order
+is ``p = log2(c_2 / c_1)``, and the error of the fine run is estimated as ``c_1 / (2^p - 1)``,
+with ``p`` bounded to ``[1, ORDER]``: never more than the method's order (the midpoint-held
+recursion is second order, ``ORDER = 2``), never less than first order. The estimate thus lies
+between ``c_1 / 3`` (the data show order 2 or more) and ``c_1`` (they show order 1 or less, or do
+not converge yet).
+
+Why the observed order (docs/decisions.md, "An honest self-check"): the asymptotic order 2 is
+reached late where the segment switches alias (undamped ringing over many periods, a four-bar
+whose changes halve per doubling): the fixed ``c_1 / 3`` was up to 9x below the true error
+(forging undeformed start at 320 segments: 0.30 % estimated, 2.67 % true). With only two runs
+(``N / 4 < 1``) the order is taken as 1.
 
 The estimate is relative to the largest deviation of any named point in the run (the peak), so
 a tolerance of 0.01 means "the deviations are right to 1 % of their peak". It names the point
-and its carrier (the member or body), and the time where the two runs differ most.
+and its carrier (the member or body), and the time where the two finest runs differ most.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -22,10 +31,13 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ErrorEstimate", "estimate_error", "ORDER", "DEFAULT_TOLERANCE"]
+__all__ = ["ErrorEstimate", "estimate_error", "observed_order", "ORDER", "MIN_ORDER", "DEFAULT_TOLERANCE"]
 
-#: convergence order of the midpoint-held KED recursion in the segment length
+#: convergence order of the midpoint-held KED recursion in the segment length (the largest
+#: order the estimate assumes)
 ORDER = 2
+#: the smallest order the estimate assumes
+MIN_ORDER = 1
 #: default tolerance of the error estimate, relative to the peak deviation
 DEFAULT_TOLERANCE = 0.01
 
@@ -42,7 +54,9 @@ class ErrorEstimate:
     time_s: float
     segments: int
     coarse_segments: int
-    order: int = ORDER
+    order: float = MIN_ORDER
+    observed_order: float = float("nan")
+    coarser_segments: int = 0
 
     @property
     def ok(self) -> bool:
@@ -65,6 +79,32 @@ class ErrorEstimate:
         )
 
 
+def _largest_change(fine: dict[str, FloatArray], coarse: dict[str, FloatArray], time: FloatArray
+                    ) -> tuple[float, str, float]:
+    """Largest ``|d_fine - d_coarse|`` over the points and times (m), its point and time."""
+    worst, where, at = 0.0, "", 0.0
+    for p, d in fine.items():
+        diff = np.linalg.norm(d - coarse[p], axis=1)
+        k = int(np.argmax(diff))
+        if diff[k] > worst or not where:
+            worst, where, at = float(diff[k]), p, float(time[k])
+    return worst, where, at
+
+
+def observed_order(change_fine: float, change_coarse: float | None) -> tuple[float, float]:
+    """``(order used, observed order)`` from the changes of the two finest doublings: the
+    observed ``log2(change_coarse / change_fine)`` bounded to ``[MIN_ORDER, ORDER]`` (``MIN_ORDER``
+    without a third run; ``ORDER`` when the finest change is exactly zero)."""
+    if change_coarse is None:
+        return float(MIN_ORDER), float("nan")
+    if change_fine <= 0.0:
+        return float(ORDER), float("inf")
+    if change_coarse <= 0.0:
+        return float(MIN_ORDER), float("-inf")
+    p = math.log2(change_coarse / change_fine)
+    return float(min(max(p, MIN_ORDER), ORDER)), float(p)
+
+
 def estimate_error(
     fine: dict[str, FloatArray],
     coarse: dict[str, FloatArray],
@@ -74,18 +114,21 @@ def estimate_error(
     tolerance: float,
     segments: int,
     coarse_segments: int,
+    coarser: dict[str, FloatArray] | None = None,
+    coarser_segments: int = 0,
 ) -> ErrorEstimate:
-    """Compare the deviations (point -> (n_t, 2) m) of a run and of its half-segment twin."""
+    """Compare the deviations (point -> (n_t, 2) m) of a run, of its half-segment twin and (if
+    given) of its quarter-segment twin ``coarser``; see the module docstring."""
     peak = max((float(np.max(np.linalg.norm(d, axis=1))) for d in fine.values()), default=0.0)
-    worst, where, at = 0.0, "", 0.0
-    for p, d in fine.items():
-        diff = np.linalg.norm(d - coarse[p], axis=1)
-        k = int(np.argmax(diff))
-        if diff[k] > worst or not where:
-            worst, where, at = float(diff[k]), p, float(time[k])
+    worst, where, at = _largest_change(fine, coarse, time)
     change = worst / peak if peak > 0 else 0.0
+    change_coarse = None
+    if coarser is not None:
+        worst_coarse = _largest_change(coarse, coarser, time)[0]
+        change_coarse = worst_coarse / peak if peak > 0 else 0.0
+    order, p_obs = observed_order(change, change_coarse)
     return ErrorEstimate(
-        value=change / (2**ORDER - 1),
+        value=change / (2.0**order - 1.0),
         tolerance=float(tolerance),
         change=change,
         point=where,
@@ -93,4 +136,7 @@ def estimate_error(
         time_s=at,
         segments=int(segments),
         coarse_segments=int(coarse_segments),
+        order=order,
+        observed_order=p_obs,
+        coarser_segments=int(coarser_segments) if coarser is not None else 0,
     )

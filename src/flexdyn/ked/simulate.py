@@ -883,11 +883,19 @@ def run_ked_checked(
             n_modes = int(run.options["n_modes_kept"])
         carriers = {p: (c[0] if (c := mechanism.carriers(p)) else "ground") for p in mechanism.points}
         n = int(run.options["n_segments"])
-        coarse = run_at(max(1, int(n_first) // 2))
+        # three levels N, N/2, N/4 give the observed order (flexdyn.ked.selfcheck); the coarser
+        # levels' instants are the finer ones' (`segment_times`)
+        levels = [(int(run.options["n_segments"]), point_deviations(run))]
+        half, quarter = max(1, int(n_first) // 2), int(n_first) // 4
+        for m in (half, quarter) if 1 <= quarter < half else (half,):
+            lower = run_at(m)
+            levels.append((int(lower.options["n_segments"]), point_deviations(lower)))
         while True:
+            (n, dev), (n_coarse, dev_coarse) = levels[0], levels[1]
+            coarser = levels[2] if len(levels) > 2 else None
             estimate = estimate_error(
-                point_deviations(run), point_deviations(coarse), run.time, carriers,
-                tolerance=tolerance, segments=n, coarse_segments=int(coarse.options["n_segments"]),
+                dev, dev_coarse, run.time, carriers, tolerance=tolerance, segments=n, coarse_segments=n_coarse,
+                coarser=None if coarser is None else coarser[1], coarser_segments=0 if coarser is None else coarser[0],
             )
             if estimate.ok or n_segments is not None:
                 break
@@ -895,8 +903,8 @@ def run_ked_checked(
                 capped = True
                 break
             n_first *= 2
-            coarse, run = run, run_at(int(n_first))
-            n = int(run.options["n_segments"])
+            run = run_at(int(n_first))
+            levels = [(int(run.options["n_segments"]), point_deviations(run))] + levels[:2]
         run.options.update(estimate.as_meta())
         run.options["check"] = check
         run.options["segments_capped_by_grid"] = capped
