@@ -11,6 +11,7 @@ import threading
 import time
 import warnings
 
+import numpy as np
 import pytest
 
 from flexdyn.errors import ModelError
@@ -19,6 +20,12 @@ from flexdyn.studies.parallel import Work, WorkerDied, run_work
 
 def square(x: int) -> tuple[int, int]:
     return x * x, os.getpid()
+
+
+def arrays() -> dict[str, object]:
+    base = np.arange(24.0).reshape(4, 6)
+    return {"c": base, "f": np.asfortranarray(base), "strided": base[:, ::2], "empty": np.zeros((0, 3)),
+            "ints": np.arange(5, dtype=np.int32), "objects": np.array([None, "x"], dtype=object), "scalar": 1.5}
 
 
 def timed_nap(seconds: float) -> tuple[float, float]:
@@ -68,6 +75,19 @@ def test_results_come_back_in_order_from_several_processes() -> None:
     assert multiprocessing.active_children() == []
     serial = run_work(work, workers=1)
     assert [r[0] for r in serial] == [r[0] for r in results] and {pid for _, pid in serial} == {os.getpid()}
+
+
+def test_arrays_come_back_equal_and_writable() -> None:
+    # results cross the pipe out of band (pickle protocol 5): every layout must survive
+    (back,) = run_work([Work(name="arrays", fn=arrays), Work(name="other", fn=square, args=(3,))], workers=2)[:1]
+    here = arrays()
+    for key, value in here.items():
+        if isinstance(value, np.ndarray):
+            got = back[key]
+            assert got.dtype == value.dtype and got.shape == value.shape and np.array_equal(got, value), key
+            assert got.flags.writeable and got.flags.f_contiguous == value.flags.f_contiguous, key
+            got[...] = got  # writable in place
+    assert back["scalar"] == 1.5
 
 
 def test_longest_work_starts_first() -> None:

@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any, Generic, NoReturn, TypeVar
 
+import numpy as np
+
 from flexdyn.errors import FlexdynError
 from flexdyn.io import signals_held
 from flexdyn.ked.threads import single_blas_thread
@@ -154,9 +156,38 @@ def _worker_loop(conn: Connection, parent_pid: int) -> None:
                 except Exception as exc:  # noqa: BLE001 - every failure goes back to the parent
                     reply = (index, False, _portable_error(exc))
             try:
-                conn.send((*reply, _recorded(caught)))
+                _send_reply(conn, (*reply, _recorded(caught)))
             except Exception as exc:  # noqa: BLE001 - e.g. a result that does not pickle
-                conn.send((index, False, _portable_error(exc), _recorded(caught)))
+                _send_reply(conn, (index, False, _portable_error(exc), _recorded(caught)))
+
+
+# ---- the results' way back -----------------------------------------------------------------------
+# A study's results are arrays (187 MB for the forging study): pickled with protocol 5, each
+# array's memory goes through the pipe as it is (out of band) and arrives in memory that becomes
+# the new array, one copy instead of the three of an in-band pickle (into the pickle, out of the
+# pipe into a message, out of the message into the array).
+
+
+def _send_reply(conn: Connection, reply: tuple[Any, ...]) -> None:
+    buffers: list[pickle.PickleBuffer] = []
+    head = pickle.dumps(reply, protocol=5, buffer_callback=buffers.append)
+    raw = [b.raw() for b in buffers]
+    conn.send((head, [m.nbytes for m in raw]))
+    for m in raw:
+        conn.send_bytes(m)
+
+
+def _receive_reply(conn: Connection) -> Any:
+    head, sizes = conn.recv()
+    buffers = []
+    for n in sizes:
+        buffer = np.empty(n, dtype=np.uint8)
+        if n:
+            conn.recv_bytes_into(buffer)
+        else:
+            conn.recv_bytes()
+        buffers.append(buffer)
+    return pickle.loads(head, buffers=buffers)
 
 
 # ---- the parent's side --------------------------------------------------------------------------
@@ -289,7 +320,7 @@ class WorkerPool:
 
     def _receive(self, w: _Worker, work: Sequence[Work[Any]]) -> tuple[int, bool, Any, Any]:
         try:
-            reply: tuple[int, bool, Any, Any] = w.conn.recv()
+            reply: tuple[int, bool, Any, Any] = _receive_reply(w.conn)
         except (EOFError, OSError):
             self._died(w, work)
         return reply
