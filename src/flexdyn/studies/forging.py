@@ -125,11 +125,11 @@ class CaseSpec:
 
 #: wall time of each case (rigid + every KED variant) and of the second opinion, s: the order in
 #: which the pool starts them, longest first (benchmarks/forging_study.py, pieces run one after
-#: the other, median of 3; main at 5b28def, 09:11 UTC, load ~2-3; the undeformed-start runs make
-#: the lifts' cost grow slower than their duration). Only the order matters; a piece not listed
-#: goes by its duration.
-EXPECTED_COST_S = {"lifting_tau20": 1.05, "lifting_tau50": 2.38, "lifting_tau100": 2.56, "lifting_tau200": 2.61,
-                   "leaning_lowest": 0.53, "leaning_middle": 0.54, "leaning_highest": 0.45, "second_opinion": 0.61}
+#: the other, median of 3; main at 6dc9aec, 09:36-09:40 UTC, load ~2.4; the undeformed-start runs,
+#: refined to 320-2560 segments by the self-check, make up most of each lift). Only the order
+#: matters; a piece not listed goes by its duration.
+EXPECTED_COST_S = {"lifting_tau20": 1.08, "lifting_tau50": 3.18, "lifting_tau100": 7.10, "lifting_tau200": 7.78,
+                   "leaning_lowest": 0.50, "leaning_middle": 0.48, "leaning_highest": 0.49, "second_opinion": 0.60}
 
 
 def _resolution(quick: bool) -> tuple[int, float]:
