@@ -423,3 +423,26 @@ def test_state_file_from_the_case_table_and_the_cli(tmp_path) -> None:
     out = tmp_path / "out"
     assert main(["run", str(model), "--case", "holding", "--method", "ked", "--state-file", str(tmp_path / "start.csv"),
                  "--out", str(out), "--no-plots", "--quiet"]) == 0
+
+
+def test_compiled_turn_equals_the_elementwise_rotation() -> None:
+    """The compiled co-rotation of stiffness-like stacks (flexdyn.ked.corotation._turned) against
+    the explicit block-diagonal R^T A R, symmetrised: equal to 1e-13 of the matrix scale (both
+    sum the same four products per entry, in a different order)."""
+    from flexdyn.ked.corotation import _turned
+
+    rng = np.random.default_rng(11)
+    n_s, nt = 3, 4
+    A = rng.standard_normal((n_s, 3 * nt, 3 * nt))
+    A = A + np.transpose(A, (0, 2, 1))
+    ang = rng.uniform(-np.pi, np.pi, (n_s, nt))
+    want = np.empty_like(A)
+    for k in range(n_s):
+        R = np.zeros((3 * nt, 3 * nt))
+        for i, a in enumerate(ang[k]):
+            R[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = [[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]
+        X = R.T @ A[k] @ R
+        want[k] = 0.5 * (X + X.T)
+    got = _turned(A, np.cos(ang), np.sin(ang))
+    assert np.max(np.abs(got - want)) <= 1e-13 * np.max(np.abs(A))
+    assert np.array_equal(got, np.transpose(got, (0, 2, 1)))

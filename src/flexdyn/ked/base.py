@@ -226,8 +226,9 @@ class KedSolver:
                 next_mats = system.matrices(t_b)
                 P_end = next_mats.P
                 held = start_mats if hold == "start" else system.matrices(0.5 * (t_a + t_b))
-                mats = SegmentMatrices(M=held.M, K=held.K, P=start_mats.P, T=held.T, modes=held.modes, label=held.label,
-                                       damping=held.damping, omega_ends=held.omega_ends)
+                # the held structure with the start's load: both already checked
+                mats = SegmentMatrices.unchecked(M=held.M, K=held.K, P=start_mats.P, T=held.T, modes=held.modes,
+                                                 label=held.label, damping=held.damping, omega_ends=held.omega_ends)
                 t_hold = t_a if hold == "start" else 0.5 * (t_a + t_b)
             else:
                 t_hold = t_a if hold == "start" else 0.5 * (t_a + t_b)

@@ -23,6 +23,7 @@ by `flexdyn.ked.geometric` with the geometric stiffness.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -80,15 +81,57 @@ def _to_body_axes(A: FloatArray, c: FloatArray, s: FloatArray, axis: int) -> Flo
     return out.reshape(shape)
 
 
+@numba.njit(cache=True, nogil=True)
+def _turn_symmetric(A: FloatArray, c: FloatArray, s: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
+    """``out[k] = sym(R_k^T A[k] R_k)`` for a stack of (n, n) matrices, ``R_k`` block-diagonal of
+    each DOF triple's rotation ``[[c, -s, 0], [s, c, 0], [0, 0, 1]]`` (``c``, ``s`` (n_s, n_tr)),
+    ``sym(X) = (X + X^T) / 2``: one pass per matrix instead of two turned copies and a transpose."""
+    n_s, n = A.shape[0], A.shape[1]
+    nt = n // 3
+    tmp = np.empty((n, n))
+    for k in range(n_s):
+        a = A[k]
+        # rows: R^T from the left
+        for I in range(nt):
+            ci, si = c[k, I], s[k, I]
+            r0, r1 = 3 * I, 3 * I + 1
+            for j in range(n):
+                x0, x1 = a[r0, j], a[r1, j]
+                tmp[r0, j] = ci * x0 + si * x1
+                tmp[r1, j] = -si * x0 + ci * x1
+                tmp[r0 + 2, j] = a[r0 + 2, j]
+        # columns: R from the right
+        o = out[k]
+        for J in range(nt):
+            cj, sj = c[k, J], s[k, J]
+            q0, q1 = 3 * J, 3 * J + 1
+            for i in range(n):
+                x0, x1 = tmp[i, q0], tmp[i, q1]
+                o[i, q0] = cj * x0 + sj * x1
+                o[i, q1] = -sj * x0 + cj * x1
+                o[i, q0 + 2] = tmp[i, q0 + 2]
+        for i in range(n):
+            for j in range(i + 1, n):
+                m = 0.5 * (o[i, j] + o[j, i])
+                o[i, j] = m
+                o[j, i] = m
+
+
+def _turned(A: FloatArray, c: FloatArray, s: FloatArray) -> FloatArray:
+    """``sym(R^T A R)`` of a stack (n_s, n, n), compiled (`_turn_symmetric`)."""
+    out = np.empty_like(A)
+    _turn_symmetric(np.ascontiguousarray(A, dtype=np.float64), np.ascontiguousarray(c), np.ascontiguousarray(s), out)
+    return out
+
+
 def rotate_states(structure: InstantaneousStructure, states: list[StructureState], q: FloatArray) -> list[StructureState]:
     """The states in co-rotated coordinates ``z_c = R^T z`` (``q`` (n_s, 3 n_bodies) at the states),
     all instants at once (``R^T A R`` of the block-diagonal rotations, elementwise)."""
     ang = triple_angles(structure, q)
     c, s = np.cos(ang), np.sin(ang)
 
-    def turn(A: FloatArray) -> FloatArray:  # R^T A R, stacked
-        out = _to_body_axes(_to_body_axes(A, c, s, 1), c, s, 2)
-        return np.asarray(0.5 * (out + np.transpose(out, (0, 2, 1))))
+    def turn(A: FloatArray) -> FloatArray:  # R^T A R, stacked (symmetrised)
+        return _turned(A, c, s)
 
     def back(v: FloatArray) -> FloatArray:  # R^T v, stacked
         return rotate_triples(v, ang, inverse=True)

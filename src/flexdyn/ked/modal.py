@@ -209,8 +209,6 @@ class ModalDuhamel(KedSolver):
         self._omega: FloatArray = np.zeros(0)
         self._phi: FloatArray = np.zeros((0, 0))
         self._Mphi: FloatArray = np.zeros((0, 0))
-        self._end_key: tuple[float, bool] = (-1.0, False)
-        self._end_coeffs: tuple[FloatArray, ...] = ()
         self._omega_end: FloatArray = np.zeros(0)
 
     def _start(self, mats: SegmentMatrices, z0: FloatArray, zdot0: FloatArray) -> None:
@@ -290,36 +288,16 @@ class ModalDuhamel(KedSolver):
                 corr_rate = self._truncated_static(dP, r, omega, phi)
         ramp = dP is not None
         eta0, etadot0 = self._eta, self._etadot
-        # end of the segment: the coefficients depend only on the modes and dt, so a run of
-        # equal segments under unchanged matrices reuses them
-        key = (dt, ramp)
-        if drift is not None:  # the frequencies drift along the segment (flexdyn.ked.modal_samples)
-            r_or_none = r if ramp else None
-            ends = drifting_samples(drift[0], omega, drift[1], zeta, dt, np.array([dt]), eta0, etadot0, p, r_or_none)
-            eta_end, etadot_end = ends[0][0], ends[1][0]
-            if len(taus) == 0:
-                eta = etadot = etaddot = np.zeros((0, len(omega)))
-            else:
-                eta, etadot, etaddot = drifting_samples(drift[0], omega, drift[1], zeta, dt, taus, eta0, etadot0, p, r_or_none)
-        elif changed or self._end_key != key:
-            m = len(omega)
-            self._end_coeffs = _transition(omega.copy(), zeta.copy(), np.full(m, dt), ramp=ramp)
-            self._end_key = key
-        if drift is None:
-            c = self._end_coeffs
-            eta_end = c[0] * eta0 + c[1] * etadot0 + c[2] * p
-            etadot_end = c[3] * eta0 + c[4] * etadot0 + c[5] * p
-            if ramp:
-                eta_end = eta_end + c[6] * r
-                etadot_end = etadot_end + c[2] * r
-            # samples inside the segment
-            if len(taus) == 0:
-                eta = etadot = etaddot = np.zeros((0, len(omega)))
-            elif not np.any(taus):  # only the segment start: the state itself
-                eta, etadot = eta0[None, :], etadot0[None, :]
-                etaddot = (p - 2.0 * zeta * omega * etadot0 - omega * omega * eta0)[None, :]
-            else:  # the same coefficients at every sample, in one compiled pass (flexdyn.ked.modal_samples)
-                eta, etadot, etaddot = modal_samples(omega, zeta, taus, eta0, etadot0, p, r if ramp else None)
+        # the samples inside the segment and its end state, in one compiled pass
+        # (flexdyn.ked.modal_samples; the end is the last of the offsets)
+        at = np.append(taus, dt)
+        r_or_none = r if ramp else None
+        if drift is not None:  # the frequencies drift along the segment
+            eta_all, etadot_all, etaddot_all = drifting_samples(drift[0], omega, drift[1], zeta, dt, at, eta0, etadot0, p, r_or_none)
+        else:
+            eta_all, etadot_all, etaddot_all = modal_samples(omega, zeta, at, eta0, etadot0, p, r_or_none)
+        eta_end, etadot_end = eta_all[-1], etadot_all[-1]
+        eta, etadot, etaddot = eta_all[:-1], etadot_all[:-1], etaddot_all[:-1]
         self._eta, self._etadot = eta_end, etadot_end
         self.energy.loaded(_modal_energy(self._omega_end, eta_end, etadot_end) - energy_start, energy_start)
         corr_at = self._corr

@@ -59,7 +59,7 @@ from scipy.interpolate import CubicSpline
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
-from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles
+from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles, triple_bodies
 from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static
 from flexdyn.ked.fields import ked_fields
@@ -556,9 +556,9 @@ def _run(
             seq = SegmentSequence(
                 times=np.array([times_p[0], t_jump, times_p[1]]),
                 segments=[
-                    SegmentMatrices(M=states[p0].M, K=states[p0].K, P=states[p0].P, T=states[p0].T, modes=modes[p0],
+                    SegmentMatrices.unchecked(M=states[p0].M, K=states[p0].K, P=states[p0].P, T=states[p0].T, modes=modes[p0],
                                     damping=zetas[p0]),
-                    SegmentMatrices(M=states[p1].M, K=states[p1].K, P=states[p1].P, T=states[p1].T, modes=modes[p1],
+                    SegmentMatrices.unchecked(M=states[p1].M, K=states[p1].K, P=states[p1].P, T=states[p1].T, modes=modes[p1],
                                     damping=zetas[p1]),
                 ],
             )
@@ -607,12 +607,12 @@ def _run(
             base_a = np.zeros_like(base_z)
             w0, wv0 = z_now, v_now
         b_mats = [
-            SegmentMatrices(M=states[j].M, K=states[j].K, P=b_loads[i], T=states[j].T, modes=modes[j], damping=zetas[j],
+            SegmentMatrices.unchecked(M=states[j].M, K=states[j].K, P=b_loads[i], T=states[j].T, modes=modes[j], damping=zetas[j],
                             label=states[j].label)
             for i, j in enumerate(range(p0, p1 + 1))
         ]
         h_mats = [
-            SegmentMatrices(M=st.M, K=st.K, P=h_loads[i], T=st.T, modes=held_modes[j], damping=held_zeta[j], label=st.label,
+            SegmentMatrices.unchecked(M=st.M, K=st.K, P=h_loads[i], T=st.T, modes=held_modes[j], damping=held_zeta[j], label=st.label,
                             omega_ends=ends_of(j))
             for i, (j, st) in enumerate(zip(range(p0, p1), held))
         ]
@@ -707,14 +707,19 @@ def _attachment_displacements(structure: InstantaneousStructure, q: FloatArray, 
     host = structure.att.host[a]
     if host[0] < 0:
         return np.zeros((len(q), 2))
+    return _host_displacements(structure, q, z[:, host], a)
+
+
+def _host_displacements(structure: InstantaneousStructure, q: FloatArray, z_host: FloatArray, a: int) -> FloatArray:
+    """Attachment ``a``'s displacement (n_t, 2) m from its host's global ``(u, v, theta)`` (n_t, 3)."""
     body = int(structure.att.body[a])
     off = structure.att.offset[a]
     theta = q[:, 3 * body + 2]
     c, s = np.cos(theta), np.sin(theta)
     rx = c * off[0] - s * off[1]
     ry = s * off[0] + c * off[1]
-    u = z[:, host[0]] - ry * z[:, host[2]]
-    v = z[:, host[1]] + rx * z[:, host[2]]
+    u = z_host[:, 0] - ry * z_host[:, 2]
+    v = z_host[:, 1] + rx * z_host[:, 2]
     return np.stack([u, v], axis=1)
 
 
@@ -811,8 +816,26 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
 
 
 def point_deviations(run: KedRun) -> dict[str, FloatArray]:
-    """Elastic deviation (n_t, 2) m of every named point of the mechanism."""
-    return {p: point_displacements(run.structure, run.rigid.q, run.z, p) for p in run.structure.mechanism.points}
+    """Elastic deviation (n_t, 2) m of every named point of the mechanism. Only the points' host
+    DOF triples are turned to global axes (the self-check needs nothing else of a run)."""
+    st, q = run.structure, run.rigid.q
+    if "z" in run._global or run.options["frame"] != "co-rotated":
+        return {p: point_displacements(st, q, run.z, p) for p in st.mechanism.points}
+    local = run.elastic["z"]
+    owner = triple_bodies(st)
+    out = {}
+    for p in st.mechanism.points:
+        a = st.point_att[p]
+        if a < 0 or st.att.host[a][0] < 0:
+            out[p] = np.zeros((len(q), 2))
+            continue
+        host = st.att.host[a]
+        theta = q[:, 3 * int(owner[int(host[0]) // 3]) + 2]
+        c, s_ = np.cos(theta), np.sin(theta)
+        uc, vc = local[:, host[0]], local[:, host[1]]
+        z3 = np.stack([c * uc - s_ * vc, s_ * uc + c * vc, local[:, host[2]]], axis=1)
+        out[p] = _host_displacements(st, q, z3, a)
+    return out
 
 
 #: the prepared instants the self-check may keep, in matrix entries (~1 GB): each instant holds

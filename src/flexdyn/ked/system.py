@@ -138,6 +138,20 @@ class SegmentMatrices:
         if P is not self.P:
             object.__setattr__(self, "P", P)
 
+    @classmethod
+    def unchecked(cls, M: FloatArray, K: FloatArray, P: FloatArray, T: FloatArray | None = None,
+                  modes: tuple[FloatArray, FloatArray] | None = None, label: str = "",
+                  damping: FloatArray | None = None, omega_ends: tuple[FloatArray, FloatArray] | None = None
+                  ) -> "SegmentMatrices":
+        """The same without the checks of ``__post_init__``: for matrices KED assembled itself
+        (dense float arrays of the right shapes; `flexdyn.ked.simulate` builds thousands per
+        run). A non-finite load still surfaces as the solver's non-finite-output error."""
+        obj = object.__new__(cls)
+        for name, value in (("M", M), ("K", K), ("P", P), ("T", T), ("modes", modes), ("label", label),
+                            ("damping", damping), ("omega_ends", omega_ends)):
+            object.__setattr__(obj, name, value)
+        return obj
+
     @property
     def n_dof(self) -> int:
         return int(self.M.shape[0])
