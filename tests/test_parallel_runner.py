@@ -161,3 +161,24 @@ def test_cli_refuses_bad_workers(tmp_path, capsys, argv: list[str], message: str
         code = int(exc.code or 0)
     assert code == 2 and message in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def nested_pool(n: int) -> list[tuple[int, int]]:
+    # inside a worker (a daemonic process, which may not have children) the pool runs here
+    return run_work([Work(name=f"inner{i}", fn=square, args=(i,)) for i in range(n)], workers=2)
+
+
+def test_a_pool_inside_a_worker_runs_in_that_worker() -> None:
+    for inner in run_work([Work(name=f"outer{k}", fn=nested_pool, args=(3,)) for k in range(2)], workers=2):
+        assert [r[0] for r in inner] == [0, 1, 4] and len({pid for _, pid in inner}) == 1
+        assert inner[0][1] != os.getpid()
+
+
+def test_a_pool_started_from_another_thread() -> None:
+    out: list[object] = []
+    thread = threading.Thread(target=lambda: out.append(run_work([Work(name=f"t{i}", fn=square, args=(i,)) for i in range(4)],
+                                                                 workers=2)))
+    thread.start()
+    thread.join(60)
+    assert [r[0] for r in out[0]] == [0, 1, 4, 9]  # type: ignore[index]
+    assert multiprocessing.active_children() == []

@@ -82,10 +82,12 @@ def usable_cores() -> int:
 
 
 def _resolve_workers(workers: int | None, n_work: int) -> int:
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers: must be a whole number >= 1 (1 runs everything in this process), got {workers!r}")
+    if multiprocessing.current_process().daemon:
+        return 1  # a daemonic process (one of our workers, a dask worker) may not start processes
     if workers is None:
         return max(1, min(usable_cores(), n_work))
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers: must be a whole number >= 1 (1 runs everything in this process), got {workers!r}")
     return min(workers, max(n_work, 1))
 
 
@@ -353,7 +355,9 @@ def _run_here(work: Sequence[Work[T]], on_done: Callable[[str], object] | None) 
 
 @contextmanager
 def worker_pool(workers: int | None, n_work: int) -> Iterator[WorkerPool]:
-    """A started `WorkerPool` of ``workers`` processes (``None``: one per usable core, at most one per piece)."""
+    """A started `WorkerPool` of ``workers`` processes (``None``: one per usable core, at most one
+    per piece; in a daemonic process, such as a worker of this pool or of dask, always 1: those
+    may not start processes of their own)."""
     with WorkerPool(_resolve_workers(workers, n_work)) as pool:
         yield pool
 
