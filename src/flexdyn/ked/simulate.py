@@ -105,7 +105,8 @@ def static_responses(states: list[StructureState]) -> tuple[FloatArray, FloatArr
     """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` of
     every state (batched Cholesky of ``T^T K T``), each (n_states, n_dof)."""
     T, Kr = _reduced(states, "K")
-    rhs = np.stack([np.stack([s.P, s.P_gravity, s.P_gravity + s.P_external], axis=1) for s in states])  # (n_s, n, 3)
+    P, Pg, Pe = (np.stack([getattr(s, f) for s in states]) for f in ("P", "P_gravity", "P_external"))
+    rhs = np.stack([P, Pg, Pg + Pe], axis=2)  # (n_s, n, 3)
     Lk = _cholesky(Kr, states)
     y = np.linalg.solve(np.transpose(Lk, (0, 2, 1)), np.linalg.solve(Lk, np.transpose(T, (0, 2, 1)) @ rhs))
     z = T @ y
@@ -582,21 +583,26 @@ def _run(
             # matrices then act on the small remainder w only; its load -M z_s'' (- C z_s')
             spline = CubicSpline(times_p, z_qs[p0 : p1 + 1], axis=0)
 
+            # z_s'' and z_s' at every boundary and hold time of the piece, in one evaluation each
+            b_acc, b_rate = spline(times_p, 2), spline(times_p, 1)
+            h_acc, h_rate = spline(held_t, 2), spline(held_t, 1)
+
             def residual(st: StructureState, mode: tuple[FloatArray, FloatArray] | None, z_j: FloatArray | None,
-                         t_at: FloatArray) -> FloatArray:
-                load_w = -(st.M @ spline(t_at, 2))
+                         acc_at: FloatArray, rate_at: FloatArray) -> FloatArray:
+                load_w = -(st.M @ acc_at)
                 if mode is not None and z_j is not None:  # the modal damping acts on the whole velocity
                     omega_j, phi_j = mode
                     mphi = st.M @ phi_j
-                    load_w = load_w - mphi @ (2.0 * z_j * omega_j * (mphi.T @ spline(t_at, 1)))
+                    load_w = load_w - mphi @ (2.0 * z_j * omega_j * (mphi.T @ rate_at))
                 elif damping.modal_ratio > 0:  # the newmark solver: the modal ratio on every mode
                     omega_j, phi_j = mode if mode is not None else natural_modes([st])[0]
                     mphi = st.M @ phi_j
-                    load_w = load_w - mphi @ (2.0 * damping.modal_ratio * omega_j * (mphi.T @ spline(t_at, 1)))
+                    load_w = load_w - mphi @ (2.0 * damping.modal_ratio * omega_j * (mphi.T @ rate_at))
                 return np.asarray(load_w)
 
-            b_loads = [residual(states[j], modes[j], zetas[j], seg_t[j]) for j in range(p0, p1 + 1)]
-            h_loads = [residual(st, held_modes[j], held_zeta[j], held_t[i]) for i, (j, st) in enumerate(zip(range(p0, p1), held))]
+            b_loads = [residual(states[j], modes[j], zetas[j], b_acc[i], b_rate[i]) for i, j in enumerate(range(p0, p1 + 1))]
+            h_loads = [residual(st, held_modes[j], held_zeta[j], h_acc[i], h_rate[i])
+                       for i, (j, st) in enumerate(zip(range(p0, p1), held))]
             base_z, base_v, base_a = spline(out_t), spline(out_t, 1), spline(out_t, 2)
             w0, wv0 = z_now - spline(times_p[0]), v_now - spline(times_p[0], 1)
         else:
