@@ -3,8 +3,9 @@
 Runs one lifting case of the forging study (``--tau``, default 50 s) from an undeformed start at
 40..640 segments and against a fine reference (``--reference`` segments), each without the
 self-check, and prints per level: the TRUE error (max over time of the tong's deviation against
-the reference, relative to its peak), its observed order between levels, the self-check's
-estimate at that level, and the first mode's ``omega h`` (a held frequency jumps at every
+the reference, relative to its peak), its observed order between levels, the change to the
+level before over 3 (the order-2 rule the self-check used before it took the observed order),
+and the first mode's ``omega h`` (a held frequency jumps at every
 boundary; the jumps add up coherently near ``omega h = m pi``).
 
     PYTHONPATH=src .venv/bin/python benchmarks/ked_refinement.py [--tau 50] [--reference 5120]
@@ -45,19 +46,22 @@ def main() -> None:
     parser.add_argument("--initial-state", default="undeformed")
     parser.add_argument("--hold", default="midpoint")
     parser.add_argument("--frequencies", default="held", choices=("held", "drifting"))
+    parser.add_argument("--switches", default="sudden", choices=("sudden", "corrected"))
+    parser.add_argument("--reference-switches", default=None, choices=("sudden", "corrected"))
 
     args = parser.parse_args()
     mech, case, motion = study_motion(args.tau)
     cache: dict[str, Any] = {}
 
-    def run(n: int) -> tuple[np.ndarray, dict[str, Any], float]:
+    def run(n: int, switches: str | None = None) -> tuple[np.ndarray, dict[str, Any], float]:
         t0 = time.perf_counter()
         o = KedOptions(flexible="all", initial_state=args.initial_state, n_segments=n, check="off", reactions=False,
-                       fields=False, n_modes=45 if args.initial_state == "undeformed" else None, hold=args.hold, frequencies=args.frequencies)
+                       fields=False, n_modes=45 if args.initial_state == "undeformed" else None, hold=args.hold, frequencies=args.frequencies,
+                       switches=switches or args.switches)
         r = run_ked_checked(mech, case, o, rigid=motion, cache=cache)
         return point_deviations(r)[forging.TONG], r.options, time.perf_counter() - t0
 
-    ref, ref_opts, t_ref = run(args.reference)
+    ref, ref_opts, t_ref = run(args.reference, args.reference_switches)
     peak = float(np.max(np.linalg.norm(ref, axis=1)))
     print(f"tau {args.tau:g} s, {args.initial_state} start, reference {args.reference} segments ({t_ref:.1f} s), "
           f"peak deviation {1e3 * peak:.4f} mm")

@@ -65,10 +65,12 @@ def test_cli_summary_reports_the_failed_self_check(tmp_path: Path) -> None:
 
 
 def test_seed_recursion_in_global_axes_is_stopped_as_divergent() -> None:
-    # the whole case (0.15 s): the energy of the seed's recursion reaches 751x what the loads gave
+    # the whole case (0.15 s): the energy of the seed's recursion (sudden switches, global axes)
+    # reaches 751x what the loads gave (the corrected switches happen to hold it: not the seed's)
     mech, case = load_example("simeon_slider_crank")
     with pytest.raises(SolverError, match=r"diverges.*Remedy"):
-        simulate_ked(mech, case, KedOptions(frame="global", geometric=False, mode_cutoff=None, n_segments=40, check="off"))
+        simulate_ked(mech, case, KedOptions(frame="global", geometric=False, mode_cutoff=None, n_segments=40, check="off",
+                                            switches="sudden"))
     # and the same recursion in co-rotated frames is not
     assert simulate_ked(mech, case, KedOptions(geometric=False, mode_cutoff=None, n_segments=40, check="off")).stats.success
 

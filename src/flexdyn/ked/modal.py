@@ -134,6 +134,16 @@ def _transition(
     return a_zz, h, d, a_vz, a_vv, h, e_r
 
 
+def _moment(x: FloatArray) -> FloatArray:
+    """``integral_{-1/2}^{1/2} u sin(x u) du = 2 (sin(x/2) - (x/2) cos(x/2)) / x^2`` (odd in x)."""
+    out = np.empty_like(x)
+    small = np.abs(x) < 1e-3
+    xs = x[~small]
+    out[~small] = 2.0 * (np.sin(0.5 * xs) - 0.5 * xs * np.cos(0.5 * xs)) / (xs * xs)
+    out[small] = x[small] / 12.0
+    return out
+
+
 def duhamel_coefficients(omega: ArrayLike, zeta: ArrayLike, tau: ArrayLike) -> tuple[FloatArray, ...]:
     """Exact transition coefficients of ``eta'' + 2 zeta omega eta' + omega^2 eta = p``.
 
@@ -192,7 +202,8 @@ class ModalDuhamel(KedSolver):
     """
 
     name: ClassVar[str] = "modal"
-    option_defaults: ClassVar[dict[str, Any]] = {"n_modes": None, "damping_ratio": 0.0, "static_correction": False, "energy_scale": 0.0}
+    option_defaults: ClassVar[dict[str, Any]] = {"n_modes": None, "damping_ratio": 0.0, "static_correction": False, "energy_scale": 0.0,
+                                                 "switches": "sudden"}
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
@@ -210,6 +221,8 @@ class ModalDuhamel(KedSolver):
         self._phi: FloatArray = np.zeros((0, 0))
         self._Mphi: FloatArray = np.zeros((0, 0))
         self._omega_end: FloatArray = np.zeros(0)
+        self._dt_last = 0.0
+        self._G: FloatArray | None = None
 
     def _start(self, mats: SegmentMatrices, z0: FloatArray, zdot0: FloatArray) -> None:
         n = mats.n_dof
@@ -234,6 +247,7 @@ class ModalDuhamel(KedSolver):
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         changed = self._M is None or not same_segment_matrices(mats, self._M, self._K, self._T)
         energy_before: float | None = None
+        old_modes = (self._phi, self._omega) if self._eta is not None else None
         if changed:
             if self._eta is not None and self._etadot is not None:  # map the last end state back
                 self._q = self._phi @ self._eta + self._corr
@@ -264,6 +278,7 @@ class ModalDuhamel(KedSolver):
                     )
                 self._zeta = zeta_k
             self._Mphi = np.asarray(mats.M @ self._phi)
+            self._G = self._drift_matrix(old_modes, dt) if self.options["switches"] == "corrected" else None
             self._eta = self._Mphi.T @ self._q
             self._etadot = self._Mphi.T @ self._v
             if self._correct(mats):
@@ -294,11 +309,14 @@ class ModalDuhamel(KedSolver):
         r_or_none = r if ramp else None
         if drift is not None:  # the frequencies drift along the segment
             eta_all, etadot_all, etaddot_all = drifting_samples(drift[0], omega, drift[1], zeta, dt, at, eta0, etadot0, p, r_or_none)
+        elif self._G is not None and not np.any(zeta):
+            eta_all, etadot_all, etaddot_all = self._corrected_samples(omega, zeta, at, dt, eta0, etadot0, p, r)
         else:
             eta_all, etadot_all, etaddot_all = modal_samples(omega, zeta, at, eta0, etadot0, p, r_or_none)
         eta_end, etadot_end = eta_all[-1], etadot_all[-1]
         eta, etadot, etaddot = eta_all[:-1], etadot_all[:-1], etaddot_all[:-1]
         self._eta, self._etadot = eta_end, etadot_end
+        self._dt_last = dt
         self.energy.loaded(_modal_energy(self._omega_end, eta_end, etadot_end) - energy_start, energy_start)
         corr_at = self._corr
         if dP is not None:
@@ -313,6 +331,45 @@ class ModalDuhamel(KedSolver):
         else:
             zs = vs = acc = np.zeros((0, mats.n_dof))
         return zs, vs, acc, omega
+
+    def _drift_matrix(self, old_modes: tuple[FloatArray, FloatArray] | None, dt: float) -> FloatArray | None:
+        """``G = d(Phi^T K Phi)/dt`` in the held modes (``Lambda' + [C, Lambda]``, ``C`` the modes'
+        rotation rate from the switch matrix), or None where the modes are not comparable."""
+        if old_modes is None or self._dt_last <= 0.0:
+            return None
+        phi_old, w_old = old_modes
+        if phi_old.shape != self._phi.shape:
+            return None
+        S = self._Mphi.T @ phi_old
+        d = np.sign(np.diag(S))
+        d[d == 0] = 1.0
+        St = S * d[None, :]
+        if np.max(np.abs(St - np.eye(len(St)))) > 0.5:
+            return None
+        h = 0.5 * (self._dt_last + dt)
+        C = (St.T - St) / (2.0 * h)
+        w2 = self._omega**2
+        return np.diag((w2 - w_old**2) / h) + C * (w2[None, :] - w2[:, None])
+
+    def _corrected_samples(self, omega: FloatArray, zeta: FloatArray, at: FloatArray, dt: float, eta0: FloatArray,
+                           etadot0: FloatArray, p: FloatArray, r: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The samples with the first-order effect of the structure's change over the segment
+        (the interaction picture of ``sigma G``, ``sigma`` from the middle) added at the middle."""
+        assert self._G is not None
+        half = 0.5 * dt
+        first = at <= half
+        t1 = np.append(at[first], half)
+        e1, v1, a1 = modal_samples(omega, zeta, t1, eta0, etadot0, p, r)
+        # only the free vibration rotates with the modes' phases: the quasi-static response to
+        # the segment's load, (p + r tau) / omega^2, is set apart
+        eta_p, etadot_p = (p + r * half) / omega**2, r / omega**2
+        a = (v1[-1] - etadot_p) + 1j * omega * (e1[-1] - eta_p)
+        dm = (omega[None, :] - omega[:, None]) * dt
+        dp = (omega[None, :] + omega[:, None]) * dt
+        Gw = self._G / omega[None, :]
+        a = a - 0.5 * dt * dt * ((Gw * _moment(dm)) @ a + (Gw * _moment(dp)) @ np.conj(a))
+        e2, v2, a2 = modal_samples(omega, zeta, at[~first] - half, a.imag / omega + eta_p, a.real + etadot_p, p + r * half, r)
+        return (np.concatenate([e1[:-1], e2]), np.concatenate([v1[:-1], v2]), np.concatenate([a1[:-1], a2]))
 
     def _drifting_frequencies(self, mats: SegmentMatrices) -> tuple[FloatArray, FloatArray] | None:
         """The kept modes' frequencies at the segment's start and end (`SegmentMatrices.omega_ends`),

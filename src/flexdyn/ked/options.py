@@ -45,6 +45,10 @@ class KedOptions:
         quadratic through the segment's start, middle and end, the shapes held at the middle;
         `flexdyn.ked.modal_samples.drifting_samples`) or ``"held"`` (frequencies held at the
         middle like the shapes: the frequency jumps at every boundary).
+    switches
+        Modal solver: ``"corrected"`` (the held segment's first-order error from the structure's
+        change, added at its middle; no aliasing of the switches, `flexdyn.ked.modal`) or
+        ``"sudden"`` (the seed's: the state projected onto the next segment's modes only).
     n_frequencies
         Natural frequencies reported as ``frequency:<k>`` (0 to 6).
     damping_ratio, rayleigh_alpha, rayleigh_beta, cylinder_damping
@@ -93,6 +97,7 @@ class KedOptions:
     load: Literal["linear", "constant"] = "linear"
     hold: Literal["midpoint", "start"] = "midpoint"
     frequencies: Literal["drifting", "held"] = "held"
+    switches: Literal["sudden", "corrected"] = "corrected"
     n_frequencies: int = 6
     damping_ratio: float | None = None
     rayleigh_alpha: float | None = None
@@ -120,6 +125,7 @@ class KedOptions:
         check_choice("ked", "load", self.load, ("linear", "constant"))
         check_choice("ked", "hold", self.hold, ("midpoint", "start"))
         check_choice("ked", "frequencies", self.frequencies, ("drifting", "held"))
+        check_choice("ked", "switches", self.switches, ("sudden", "corrected"))
         check_number("ked", "n_segments", self.n_segments, "segments", minimum=1, integer=True, optional=True)
         check_number("ked", "n_frequencies", self.n_frequencies, "frequencies", minimum=0, maximum=6, integer=True)
         check_number("ked", "damping_ratio", self.damping_ratio, "(ratio)", minimum=0.0, optional=True)
@@ -159,4 +165,6 @@ class KedOptions:
             out["n_modes"] = int(self.n_modes)
         if self.static_correction:
             out["static_correction"] = True
+        if self.solver == "modal" and self.switches != "sudden":
+            out["switches"] = self.switches
         return out
