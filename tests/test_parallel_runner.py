@@ -182,3 +182,14 @@ def test_a_pool_started_from_another_thread() -> None:
     thread.join(60)
     assert [r[0] for r in out[0]] == [0, 1, 4, 9]  # type: ignore[index]
     assert multiprocessing.active_children() == []
+
+
+def test_the_spawn_start_method_gives_the_same_results(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    # where fork is not used (macOS, Windows) each worker is a fresh interpreter
+    from flexdyn.studies import parallel
+
+    monkeypatch.setattr(parallel, "_start_method", lambda: "spawn")
+    work = [Work(name=f"w{i}", fn=divmod, args=(17, i + 1)) for i in range(4)]
+    assert run_work(work, workers=2) == [divmod(17, i + 1) for i in range(4)]
+    with pytest.raises(ZeroDivisionError):
+        run_work([Work(name="zero", fn=divmod, args=(1, 0)), Work(name="one", fn=divmod, args=(1, 1))], workers=2)

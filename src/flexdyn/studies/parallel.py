@@ -205,7 +205,9 @@ def _reissue(recorded: list[tuple[Warning, type[Warning], str, int]]) -> None:
 
 
 def _start_method() -> str:
-    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    # fork where it is safe with the numerical libraries' threads (Linux); macOS's frameworks
+    # and Windows need a fresh interpreter per worker (~1 s each to import flexdyn)
+    return "fork" if sys.platform.startswith("linux") else "spawn"
 
 
 def _death_cause(exitcode: int | None) -> str:
