@@ -62,3 +62,48 @@ def test_observed_order_bounds() -> None:
     assert observed_order(1.0, 64.0)[0] == ORDER  # faster than the method: bounded
     assert observed_order(1.0, None)[0] == 1.0  # two runs only: order 1
     assert observed_order(0.0, 1.0)[0] == ORDER
+
+
+def _levels(sag: float, dynamic_error: float) -> list:
+    """Three levels (40, 80, 160 segments) of a heavy machine: a static sag ``sag`` times the
+    resolved shape plus a dynamic part EXACT of peak ~1 m whose error is second order,
+    ``dynamic_error`` at 160 segments; the sag itself is exact at every level."""
+    from flexdyn.ked.selfcheck import Level
+
+    static = sag * np.stack([np.ones_like(T), T], axis=1)
+    out: list[Level] = []
+    for n in (160, 80, 40):
+        dyn = EXACT + dynamic_error * (160 / n) ** 2 * SHAPE
+        out.append((n, {"A": static + dyn}, {"A": dyn}))
+    return out
+
+
+def test_the_dynamic_deviation_is_checked_against_its_own_peak() -> None:
+    """A 150 m sag on a 1 m dynamic part (the forging lift's ratio): a 3 % dynamic error is
+    0.02 % of the total peak and would pass the total's check; against the dynamic peak it is
+    found (the error is exactly of order 2, so change / 3 is the true error at 160 segments). With the dynamic part exact, the total's estimate is the one."""
+    from flexdyn.ked.selfcheck import estimate_run_error
+
+    e = estimate_run_error(_levels(150.0, 0.03), T, {"A": "link"}, tolerance=0.01)
+    assert e.quantity == "dynamic deviation" and not e.ok
+    shape_peak = float(np.max(np.linalg.norm(SHAPE, axis=1)))
+    dyn_peak = float(np.max(np.linalg.norm(_levels(150.0, 0.03)[0][2]["A"], axis=1)))
+    assert e.value == pytest.approx(0.03 * shape_peak / dyn_peak, rel=1e-9)  # exactly the true error
+    total_only = estimate_error(*[_levels(150.0, 0.03)[i][1] for i in (0, 1)], T, {"A": "link"}, tolerance=0.01,
+                                segments=160, coarse_segments=80, coarser=_levels(150.0, 0.03)[2][1])
+    assert total_only.ok and total_only.value < 3e-4
+    exact = estimate_run_error(_levels(150.0, 0.0), T, {"A": "link"}, tolerance=0.01)
+    assert exact.quantity == "deviation" and exact.ok
+
+
+def test_a_machine_at_rest_has_no_dynamic_part_to_resolve() -> None:
+    """A dynamic part of 1e-6 of the sag, all of it 'error' (noise): below DYNAMIC_FLOOR (1e-3 of
+    the total peak) it is measured against the floor, 1e-3 relative change at most, and passes."""
+    from flexdyn.ked.selfcheck import DYNAMIC_FLOOR, estimate_run_error
+
+    static = np.stack([np.ones_like(T), T], axis=1)
+    noise = [1e-6 * np.roll(SHAPE, k, axis=0) for k in range(3)]
+    levels = [(n, {"A": static + d}, {"A": d}) for n, d in zip((160, 80, 40), noise)]
+    e = estimate_run_error(levels, T, {"A": "link"}, tolerance=0.01)
+    assert e.ok
+    assert e.value <= 2e-6 * np.max(np.linalg.norm(SHAPE, axis=1)) / (DYNAMIC_FLOOR * np.sqrt(2)) + 1e-12

@@ -18,6 +18,13 @@ whose changes halve per doubling): the fixed ``c_1 / 3`` was up to 9x below the 
 The estimate is relative to the largest deviation of any named point in the run (the peak), so
 a tolerance of 0.01 means "the deviations are right to 1 % of their peak". It names the point
 and its carrier (the member or body), and the time where the two finest runs differ most.
+
+The dynamic deviation (the deviation minus the static sag: what the motion adds, the quantity a
+positioning study reports) is checked the same way against its own peak (`estimate_run_error`):
+on a heavy machine the sag is ~150x the dynamic part (forging: 45.7 mm against 0.31 mm), so 1 %
+of the total peak would admit a 150 % error in the dynamic part (measured: a 4.9 % error passed
+as 0.02 %). Its peak is floored at `DYNAMIC_FLOOR` of the total's: a mechanism at rest has no
+dynamic part to resolve.
 """
 
 from __future__ import annotations
@@ -31,7 +38,8 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ErrorEstimate", "estimate_error", "observed_order", "ORDER", "MIN_ORDER", "DEFAULT_TOLERANCE"]
+__all__ = ["ErrorEstimate", "estimate_error", "estimate_run_error", "observed_order", "ORDER", "MIN_ORDER",
+           "DEFAULT_TOLERANCE", "DYNAMIC_FLOOR"]
 
 #: convergence order of the midpoint-held KED recursion in the segment length (the largest
 #: order the estimate assumes)
@@ -40,6 +48,10 @@ ORDER = 2
 MIN_ORDER = 1
 #: default tolerance of the error estimate, relative to the peak deviation
 DEFAULT_TOLERANCE = 0.01
+#: the dynamic deviation's peak is taken as at least this fraction of the total deviation's: a
+#: dynamic part below 0.1 % of the sag is not resolved to 1 % of itself (it is then a few
+#: 1e-5 of the deviation, below what any positioning figure shows)
+DYNAMIC_FLOOR = 1e-3
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +69,7 @@ class ErrorEstimate:
     order: float = MIN_ORDER
     observed_order: float = float("nan")
     coarser_segments: int = 0
+    quantity: str = "deviation"
 
     @property
     def ok(self) -> bool:
@@ -72,8 +85,8 @@ class ErrorEstimate:
             else f"more segments (--segments {2 * self.segments} or more)"
         )
         return (
-            f"KED is not resolved: its estimated error {100 * self.value:.3g} % of the peak deviation exceeds the "
-            f"tolerance {100 * self.tolerance:.3g} % (the deviation of point '{self.point}' on '{self.carrier}' changes by "
+            f"KED is not resolved: its estimated error {100 * self.value:.3g} % of the peak {self.quantity} exceeds the "
+            f"tolerance {100 * self.tolerance:.3g} % (the {self.quantity} of point '{self.point}' on '{self.carrier}' changes by "
             f"{100 * self.change:.3g} % at t = {self.time_s:.6g} s between {self.coarse_segments} and {self.segments} "
             f"segments). Remedy: {more}, or a looser --ked-tolerance"
         )
@@ -116,10 +129,14 @@ def estimate_error(
     coarse_segments: int,
     coarser: dict[str, FloatArray] | None = None,
     coarser_segments: int = 0,
+    peak: float | None = None,
+    quantity: str = "deviation",
 ) -> ErrorEstimate:
     """Compare the deviations (point -> (n_t, 2) m) of a run, of its half-segment twin and (if
-    given) of its quarter-segment twin ``coarser``; see the module docstring."""
-    peak = max((float(np.max(np.linalg.norm(d, axis=1))) for d in fine.values()), default=0.0)
+    given) of its quarter-segment twin ``coarser``, relative to ``peak`` (m; default the fine
+    run's largest); see the module docstring."""
+    if peak is None:
+        peak = _peak(fine)
     worst, where, at = _largest_change(fine, coarse, time)
     change = worst / peak if peak > 0 else 0.0
     change_coarse = None
@@ -139,4 +156,31 @@ def estimate_error(
         order=order,
         observed_order=p_obs,
         coarser_segments=int(coarser_segments) if coarser is not None else 0,
+        quantity=quantity,
     )
+
+
+def _peak(deviations: dict[str, FloatArray]) -> float:
+    return max((float(np.max(np.linalg.norm(d, axis=1))) for d in deviations.values()), default=0.0)
+
+
+#: one self-check level: segments, total deviations and dynamic deviations (point -> (n_t, 2) m)
+Level = tuple[int, dict[str, FloatArray], dict[str, FloatArray]]
+
+
+def estimate_run_error(levels: list[Level], time: FloatArray, carriers: dict[str, str], *,
+                       tolerance: float) -> ErrorEstimate:
+    """The worse of the two estimates of a run (its levels finest first: N, N/2 and, if there,
+    N/4): the deviations against their peak, the dynamic deviations against theirs (floored at
+    `DYNAMIC_FLOOR` of the total peak)."""
+    (n, total, dynamic), (n_coarse, total_coarse, dynamic_coarse) = levels[0], levels[1]
+    third = levels[2] if len(levels) > 2 else None
+    common = dict(tolerance=tolerance, segments=n, coarse_segments=n_coarse,
+                  coarser_segments=0 if third is None else third[0])
+    total_peak = _peak(total)
+    by_total = estimate_error(total, total_coarse, time, carriers, coarser=None if third is None else third[1],
+                              peak=total_peak, **common)  # type: ignore[arg-type]
+    by_dynamic = estimate_error(dynamic, dynamic_coarse, time, carriers, coarser=None if third is None else third[2],
+                                peak=max(_peak(dynamic), DYNAMIC_FLOOR * total_peak), quantity="dynamic deviation",
+                                **common)  # type: ignore[arg-type]
+    return by_dynamic if by_dynamic.value > by_total.value else by_total

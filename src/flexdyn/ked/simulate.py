@@ -66,7 +66,7 @@ from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
 from flexdyn.ked.options import KedOptions
 from flexdyn.ked.reactions import constraint_forces, split_reactions
-from flexdyn.ked.selfcheck import estimate_error
+from flexdyn.ked.selfcheck import Level, estimate_run_error
 from flexdyn.ked.resolution import broadband_start, fastest_rate, modes_below_cutoff, segments_for_motion
 from flexdyn.ked.section_forces import element_section_forces
 from flexdyn.ked.structure import InstantaneousStructure, StructureState, build_structure
@@ -821,13 +821,14 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
                             end_state=ked_part_states(st, run.z[-1], run.zdot[-1]))
 
 
-def point_deviations(run: KedRun) -> dict[str, FloatArray]:
-    """Elastic deviation (n_t, 2) m of every named point of the mechanism. Only the points' host
-    DOF triples are turned to global axes (the self-check needs nothing else of a run)."""
+def point_deviations(run: KedRun, field: str = "z") -> dict[str, FloatArray]:
+    """Elastic deviation (n_t, 2) m of every named point of the mechanism (``field = "z_static"``:
+    its static sag). Only the points' host DOF triples are turned to global axes (the self-check
+    needs nothing else of a run)."""
     st, q = run.structure, run.rigid.q
-    if "z" in run._global or run.options["frame"] != "co-rotated":
-        return {p: point_displacements(st, q, run.z, p) for p in st.mechanism.points}
-    local = run.elastic["z"]
+    if field in run._global or run.options["frame"] != "co-rotated":
+        return {p: point_displacements(st, q, run._in_global_axes(field), p) for p in st.mechanism.points}
+    local = run.elastic[field]
     owner = triple_bodies(st)
     out = {}
     for p in st.mechanism.points:
@@ -842,6 +843,12 @@ def point_deviations(run: KedRun) -> dict[str, FloatArray]:
         z3 = np.stack([c * uc - s_ * vc, s_ * uc + c * vc, local[:, host[2]]], axis=1)
         out[p] = _host_displacements(st, q, z3, a)
     return out
+
+
+def _level(run: KedRun) -> Level:
+    """A self-check level of ``run``: its segments, deviations and dynamic deviations."""
+    total, static = point_deviations(run), point_deviations(run, "z_static")
+    return int(run.options["n_segments"]), total, {p: total[p] - static[p] for p in total}
 
 
 #: the prepared instants the self-check may keep, in matrix entries (~1 GB): each instant holds
@@ -914,18 +921,12 @@ def run_ked_checked(
         n = int(run.options["n_segments"])
         # three levels N, N/2, N/4 give the observed order (flexdyn.ked.selfcheck); the coarser
         # levels' instants are the finer ones' (`segment_times`)
-        levels = [(int(run.options["n_segments"]), point_deviations(run))]
+        levels = [_level(run)]
         half, quarter = max(1, int(n_first) // 2), int(n_first) // 4
         for m in (half, quarter) if 1 <= quarter < half else (half,):
-            lower = run_at(m)
-            levels.append((int(lower.options["n_segments"]), point_deviations(lower)))
+            levels.append(_level(run_at(m)))
         while True:
-            (n, dev), (n_coarse, dev_coarse) = levels[0], levels[1]
-            coarser = levels[2] if len(levels) > 2 else None
-            estimate = estimate_error(
-                dev, dev_coarse, run.time, carriers, tolerance=tolerance, segments=n, coarse_segments=n_coarse,
-                coarser=None if coarser is None else coarser[1], coarser_segments=0 if coarser is None else coarser[0],
-            )
+            estimate = estimate_run_error(levels, run.time, carriers, tolerance=tolerance)
             if estimate.ok or n_segments is not None:
                 break
             if 2 * int(n_first) > budget():
@@ -933,7 +934,7 @@ def run_ked_checked(
                 break
             n_first *= 2
             run = run_at(int(n_first))
-            levels = [(int(run.options["n_segments"]), point_deviations(run))] + levels[:2]
+            levels = [_level(run)] + levels[:2]
         run.options.update(estimate.as_meta())
         run.options["check"] = check
         run.options["segments_capped_by_grid"] = capped
@@ -947,7 +948,7 @@ def run_ked_checked(
             run.stats.message = f"{run.stats.message}; {message}"
             warnings.warn(message, RuntimeWarning, stacklevel=3)
         else:
-            run.stats.message = f"{run.stats.message}; estimated error {100 * estimate.value:.2g} % of the peak deviation"
+            run.stats.message = f"{run.stats.message}; estimated error {100 * estimate.value:.2g} % of the peak {estimate.quantity}"
     return with_reactions(run) if o.reactions else run
 
 

@@ -225,7 +225,10 @@ def modal_vs_newmark() -> list[Check]:
     rigid = solve_rigid_motion(mech, "lifting")
     point = rigid.case.end_effector
     zeta = 0.02
-    ref = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=40, damping_ratio=zeta), rigid=rigid)
+    # the two solvers integrate the same 40 frozen segments: their difference is the subject, not
+    # the segments' own error against the moving structure, so the self-check is off
+    ref = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=40, damping_ratio=zeta, check="off"),
+                       rigid=rigid)
     dyn = ref[f"dynamic_deviation:{point}"]
     amplitude = float(np.max(np.abs(dyn)))
     seg_dt = float(rigid.time[-1] - rigid.time[0]) / int(ref.meta["n_segments"])
@@ -233,7 +236,8 @@ def modal_vs_newmark() -> list[Check]:
     T = float(rigid.time[-1] - rigid.time[0])
     errors = []
     for sub in (30, 60):
-        nm = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=40, solver="newmark", substeps=sub, damping_ratio=zeta), rigid=rigid)
+        nm = simulate_ked(mech, "lifting", KedOptions(flexible="all", n_segments=40, solver="newmark", substeps=sub,
+                                                           damping_ratio=zeta, check="off"), rigid=rigid)
         errors.append(float(np.max(np.abs(nm[f"dynamic_deviation:{point}"] - dyn)) / amplitude))
     h = seg_dt / 60
     bound = w1 * T * (w1 * h) ** 2 / 12
