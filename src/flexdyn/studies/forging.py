@@ -125,11 +125,11 @@ class CaseSpec:
 
 #: wall time of each case (rigid + every KED variant) and of the second opinion, s: the order in
 #: which the pool starts them, longest first (benchmarks/forging_study.py, pieces run one after
-#: the other, median of 3; main at 6dc9aec, 09:36-09:40 UTC, load ~2.4; the undeformed-start runs,
-#: refined to 320-2560 segments by the self-check, make up most of each lift). Only the order
-#: matters; a piece not listed goes by its duration.
-EXPECTED_COST_S = {"lifting_tau20": 1.08, "lifting_tau50": 3.18, "lifting_tau100": 7.10, "lifting_tau200": 7.78,
-                   "leaning_lowest": 0.50, "leaning_middle": 0.48, "leaning_highest": 0.49, "second_opinion": 0.60}
+#: the other, median of 3; main at 384573d with KED's corrected switches, 10:08-10:09 UTC, load
+#: ~2; the undeformed-start runs make the lifts' cost grow slower than their duration). Only
+#: the order matters; a piece not listed goes by its duration.
+EXPECTED_COST_S = {"lifting_tau20": 0.86, "lifting_tau50": 1.33, "lifting_tau100": 1.42, "lifting_tau200": 2.64,
+                   "leaning_lowest": 0.56, "leaning_middle": 0.51, "leaning_highest": 0.52, "second_opinion": 0.63}
 
 
 def _resolution(quick: bool) -> tuple[int, float]:
