@@ -55,6 +55,8 @@ def test_hydraulic_boom_lift_agrees_between_ked_and_nonlinear() -> None:
     sag_nl, sag_ked = (np.linalg.norm(r["static_deviation:T"][0]) for r in (nl, ked))
     assert sag_nl == pytest.approx(sag_ked, rel=0.02)
     dyn_nl, dyn_ked = (np.linalg.norm(r["dynamic_deviation:T"], axis=1).max() for r in (nl, ked))
+    estimate = float(ked.meta["error_estimate_dynamic_value"])  # KED's own, of its dynamic deviation
+    assert 0.0 < estimate <= 0.01
     allowed = sum(explained_difference(float(ked["frequency:1"][0]), nl.meta["frequency_1_hz_start"], case.dt,
-                                       case.dt / 10).values())
+                                       case.dt / 10, estimate).values())
     assert 100 * abs(dyn_nl - dyn_ked) / dyn_ked <= allowed

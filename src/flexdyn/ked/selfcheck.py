@@ -29,6 +29,7 @@ dynamic part to resolve.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -70,6 +71,8 @@ class ErrorEstimate:
     observed_order: float = float("nan")
     coarser_segments: int = 0
     quantity: str = "deviation"
+    #: the dynamic deviation's estimate (relative to its floored peak), whichever was the worse
+    dynamic_value: float = float("nan")
 
     @property
     def ok(self) -> bool:
@@ -183,4 +186,5 @@ def estimate_run_error(levels: list[Level], time: FloatArray, carriers: dict[str
     by_dynamic = estimate_error(dynamic, dynamic_coarse, time, carriers, coarser=None if third is None else third[2],
                                 peak=max(_peak(dynamic), DYNAMIC_FLOOR * total_peak), quantity="dynamic deviation",
                                 **common)  # type: ignore[arg-type]
-    return by_dynamic if by_dynamic.value > by_total.value else by_total
+    worse = by_dynamic if by_dynamic.value > by_total.value else by_total
+    return dataclasses.replace(worse, dynamic_value=by_dynamic.value)

@@ -22,8 +22,6 @@ from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.results import SimulationResult
 
 TAU_S = 20.0
-#: error of KED's 40 frozen segments on the dynamic deviation, % (the boom against 4x finer)
-KED_SEGMENTS_PERCENT = 0.9
 #: output step of the nonlinear run, s (the KED study samples at 60 per second)
 OUTPUT_STEP_S = 1.0 / 60.0
 #: nonlinear steps per output step: h = 1/60 s. Convergence (benchmarks/forging_cross_check.py):
@@ -54,24 +52,27 @@ def _metrics(result: SimulationResult, point: str) -> dict[str, float]:
                                     "time_of_max_dynamic_dev_s")}
 
 
-def explained_difference(f_ked: float, f_nonlinear: float, dt_out: float, h: float) -> dict[str, float]:
+def explained_difference(f_ked: float, f_nonlinear: float, dt_out: float, h: float, ked_estimate: float
+                         ) -> dict[str, float]:
     """How far (%) the two methods' maximum dynamic deviations may differ, and why: first
-    frequencies ``f_ked``, ``f_nonlinear`` (Hz), output step ``dt_out`` and nonlinear step ``h`` (s).
+    frequencies ``f_ked``, ``f_nonlinear`` (Hz), output step ``dt_out`` and nonlinear step ``h`` (s),
+    and the KED run's self-check estimate of its dynamic deviation's error ``ked_estimate``
+    (relative to its peak; `flexdyn.ked.selfcheck.estimate_run_error`).
 
     The dynamic deviation is the response to the motion's acceleration steps, ~ m a / k ~
     1/omega^2, so the frequency shift the nonlinear method's geometric stiffness causes changes it
     by twice that shift; the maximum of a ringing sampled every ``dt_out`` is missed by up to
     ``1 - cos(pi f dt_out)`` (both runs are sampled, at different phases); the nonlinear step errs
     in the period by ``(omega h)^2 / 12`` (second-order scheme), twice that on the amplitude
-    (forging benchmark: 0.83 % at h = 16.7 ms, estimated 1.6 %); KED's 40 frozen segments by
-    0.9 % (measured on the boom).
+    (forging benchmark: 0.83 % at h = 16.7 ms, estimated 1.6 %); KED's segments by what its own
+    self-check estimates (NaN if the run had no self-check: nothing is then explained).
     """
     f1 = f_ked
     return {
         "geometric_stiffness_percent": 200.0 * abs(f_nonlinear - f_ked) / f_ked,
         "sampling_percent": 100.0 * (1.0 - math.cos(math.pi * f1 * dt_out)),
         "nonlinear_step_percent": 200.0 * (2 * math.pi * f1 * h) ** 2 / 12.0,
-        "ked_segments_percent": KED_SEGMENTS_PERCENT,
+        "ked_segments_percent": 100.0 * ked_estimate,
     }
 
 
@@ -105,7 +106,8 @@ def compare_with_ked(case: LoadCase, ked_all: SimulationResult, nl: SimulationRe
     # what the nonlinear method's extra physics and the discretisations explain
     dt_out = float(nl.time[1] - nl.time[0])
     h = dt_out / substeps
-    by = explained_difference(ked_m["frequency_1_hz"], nl_m["frequency_1_hz"], dt_out, h)
+    by = explained_difference(ked_m["frequency_1_hz"], nl_m["frequency_1_hz"], dt_out, h,
+                              float(ked_all.meta.get("error_estimate_dynamic_value", float("nan"))))
     explained = sum(by.values())
     return {
         "tau_s": float(case.drivers["c1"].duration) if hasattr(case.drivers["c1"], "duration") else TAU_S,

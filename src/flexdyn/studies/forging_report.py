@@ -263,9 +263,10 @@ def render_report(summary: dict[str, Any], figures: list[str], mechanism: Mechan
         "",
         _geometric_table(summary),
         "",
-        f"KED's self-check (the change against half the segments, `flexdyn.ked.selfcheck`): largest estimated "
-        f"error of any run {100 * summary.get('ked_error_estimate_max', float('nan')):.2g} % of its peak deviation "
-        "(per run in summary.json, `ked_error_estimates`).",
+        "KED's self-check (the changes against half and a quarter of the segments, `flexdyn.ked.selfcheck`): "
+        f"largest estimated error of any run {100 * summary.get('ked_error_estimate_max', float('nan')):.2g} % of "
+        "its peak deviation or of its peak dynamic deviation (the deviation minus the static sag, checked "
+        "against its own peak), whichever is the worse (per run in summary.json, `ked_error_estimates`).",
         "",
     ]
     if "cross_check" in summary:
