@@ -125,11 +125,10 @@ class CaseSpec:
 
 #: wall time of each case (rigid + every KED variant) and of the second opinion, s: the order in
 #: which the pool starts them, longest first (benchmarks/forging_study.py, pieces run one after
-#: the other, median of 3; main at 384573d with KED's corrected switches, 10:08-10:09 UTC, load
-#: ~2; the undeformed-start runs make the lifts' cost grow slower than their duration). Only
-#: the order matters; a piece not listed goes by its duration.
-EXPECTED_COST_S = {"lifting_tau20": 0.86, "lifting_tau50": 1.33, "lifting_tau100": 1.42, "lifting_tau200": 2.64,
-                   "leaning_lowest": 0.56, "leaning_middle": 0.51, "leaning_highest": 0.52, "second_opinion": 0.63}
+#: the other, median of 3; main at 4c26017, the self-check covering the dynamic deviation,
+#: 10:18-10:20 UTC, load ~1.3). Only the order matters; a piece not listed goes by its duration.
+EXPECTED_COST_S = {"lifting_tau20": 2.19, "lifting_tau50": 3.19, "lifting_tau100": 3.13, "lifting_tau200": 3.29,
+                   "leaning_lowest": 2.08, "leaning_middle": 1.89, "leaning_highest": 2.18, "second_opinion": 0.57}
 
 
 def _resolution(quick: bool) -> tuple[int, float]:
