@@ -23,11 +23,12 @@ FloatArray = NDArray[np.float64]
 # a state a run wrote closes its joints to Newton's tolerance (1e-8 of the longest beam by
 # default); 1e-6 of it admits rounding in hand-made files yet catches a mistaken row
 CLOSURE_TOL = 1e-6
-# a run's velocities meet the joints' rate rows only to the index-3 scheme's O(h^2): measured
-# 0.04 (h omega)^2 of the speed scale (slider-crank, 5e-7 at h omega = 4e-3), so <= 4e-4 at the
-# engine's limit of 0.1 rad per step; 1e-3 admits every written state and still refuses a
-# velocity that breaks a joint by 0.1 % of the motion's speed (the first step would snap it back
-# through an impulse in the joint forces)
+# a run's velocities meet the joints' rate rows only to the index-3 scheme's accuracy: measured
+# (elastic slider-crank, worst instant of the run) 7.4e-6 / 1.0e-6 / 1.5e-7 of the speed scale at
+# h omega = 0.015 / 0.0037 / 0.00093, order 1.4 in h; at the engine's limit of 0.1 rad per step
+# that extrapolates to 1e-4 (order 1.4) to 3.3e-4 (order 2). 1e-3 admits every written state and
+# still refuses a velocity that breaks a joint by 0.1 % of the motion's speed (the first step
+# would snap it back through an impulse in the joint forces)
 VELOCITY_CLOSURE_TOL = 1e-3
 # supports are imposed exactly in every run, so a written state has 0 there up to float rounding
 SUPPORT_TOL = 1e-9
