@@ -17,7 +17,7 @@ coefficients as data and implements two hooks:
 from __future__ import annotations
 
 import time as _time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -198,6 +198,35 @@ class KedSolver:
             options={**self.options, "hold": hold, "load": load, **self.diagnostics()},
         )
 
+    def _held_segments(self, system: KedSystem, seg_t: FloatArray, hold: Hold, load: LoadRule
+                       ) -> Iterator[tuple[int, float, float, SegmentMatrices, FloatArray | None]]:
+        """Each segment's ``(k, t_a, t_b, mats, P_end)``: the matrices held on it (at its start or
+        middle) with the load at its start, and (``load="linear"``) the load at its end."""
+        n = self.n_dof
+        next_mats: SegmentMatrices | None = None
+        for k in range(len(seg_t) - 1):
+            t_a, t_b = float(seg_t[k]), float(seg_t[k + 1])
+            P_end: FloatArray | None = None
+            if load == "linear":
+                # matrices held at the hold time, load linear between its values at the ends
+                start_mats = next_mats if next_mats is not None else system.matrices(t_a)
+                next_mats = system.matrices(t_b)
+                P_end = next_mats.P
+                held = start_mats if hold == "start" else system.matrices(0.5 * (t_a + t_b))
+                # the held structure with the start's load: both already checked
+                mats = SegmentMatrices.unchecked(M=held.M, K=held.K, P=start_mats.P, T=held.T, modes=held.modes,
+                                                 label=held.label, damping=held.damping, omega_ends=held.omega_ends)
+            else:
+                mats = system.matrices(t_a if hold == "start" else 0.5 * (t_a + t_b))
+            if mats.n_dof != n:
+                raise SolverError(
+                    f"system returned {mats.n_dof} DOFs for segment {k}, expected {n}: the DOF count "
+                    "must stay constant along the motion",
+                    time=t_a if hold == "start" else 0.5 * (t_a + t_b),
+                    step=k,
+                )
+            yield k, t_a, t_b, mats, P_end
+
     def _loop(
         self,
         system: KedSystem,
@@ -212,34 +241,16 @@ class KedSolver:
         A: FloatArray,
         omegas: list[FloatArray],
     ) -> None:
-        n = self.n_dof
-        n_seg = len(seg_t) - 1
+        self._step_segments(self._held_segments(system, seg_t, hold, load), len(seg_t) - 1, out_t, bounds, progress,
+                            Z, V, A, omegas)
+
+    def _step_segments(self, segments: Iterable[tuple[int, float, float, SegmentMatrices, FloatArray | None]],
+                       n_seg: int, out_t: FloatArray, bounds: NDArray[np.intp], progress: ProgressCallback | None,
+                       Z: FloatArray, V: FloatArray, A: FloatArray, omegas: list[FloatArray]) -> None:
+        """Advance segment by segment through the hooks, writing the samples into Z, V, A."""
         z_init, v_init = self._initial
-        next_mats: SegmentMatrices | None = None
-        for k in range(n_seg):
-            t_a, t_b = float(seg_t[k]), float(seg_t[k + 1])
+        for k, t_a, t_b, mats, P_end in segments:
             self._t_now = t_a
-            P_end: FloatArray | None = None
-            if load == "linear":
-                # matrices held at the hold time, load linear between its values at the ends
-                start_mats = next_mats if next_mats is not None else system.matrices(t_a)
-                next_mats = system.matrices(t_b)
-                P_end = next_mats.P
-                held = start_mats if hold == "start" else system.matrices(0.5 * (t_a + t_b))
-                # the held structure with the start's load: both already checked
-                mats = SegmentMatrices.unchecked(M=held.M, K=held.K, P=start_mats.P, T=held.T, modes=held.modes,
-                                                 label=held.label, damping=held.damping, omega_ends=held.omega_ends)
-                t_hold = t_a if hold == "start" else 0.5 * (t_a + t_b)
-            else:
-                t_hold = t_a if hold == "start" else 0.5 * (t_a + t_b)
-                mats = system.matrices(t_hold)
-            if mats.n_dof != n:
-                raise SolverError(
-                    f"system returned {mats.n_dof} DOFs for segment {k}, expected {n}: the DOF count "
-                    "must stay constant along the motion",
-                    time=t_hold,
-                    step=k,
-                )
             if k == 0:
                 self._start(mats, z_init, v_init)
             lo, hi = int(bounds[k]), int(bounds[k + 1])

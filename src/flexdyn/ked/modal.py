@@ -42,17 +42,19 @@ Cholesky factorisation of ``K`` per changed segment.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexdyn.errors import ModelError, SolverError
-from flexdyn.ked.base import KedSolver
+from flexdyn.ked.base import Hold, KedSolver, LoadRule, ProgressCallback
 from flexdyn.ked.energy import EnergyLedger, modal_energy as _modal_energy
 from flexdyn.ked.linalg import modes, static_solver
+from flexdyn.ked.modal_run import MOMENT_SERIES, moment_series, run_segments
 from flexdyn.ked.modal_samples import drifting_samples, modal_samples
-from flexdyn.ked.system import Matrix, SegmentMatrices, same_segment_matrices
+from flexdyn.ked.system import KedSystem, Matrix, SegmentMatrices, same_segment_matrices
 
 FloatArray = NDArray[np.float64]
 
@@ -64,6 +66,19 @@ _SERIES_TERMS = 20
 #: largest change of a mode's frequency over a segment, relative to its middle value, for which
 #: it drifts (`ModalDuhamel._drifting_frequencies`); above, it is held
 DRIFT_LIMIT = 0.25
+
+
+@dataclass(slots=True)
+class _KernelState:
+    """The modal state the compiled kernel carries from chunk to chunk (`modal_run.run_segments`)."""
+
+    q: FloatArray
+    v: FloatArray
+    eta: FloatArray
+    etadot: FloatArray
+    phi: FloatArray
+    omega: FloatArray
+    carry: FloatArray
 
 
 _TABLES: dict[tuple[bytes, tuple[int, ...], int], FloatArray] = {}
@@ -135,12 +150,15 @@ def _transition(
 
 
 def _moment(x: FloatArray) -> FloatArray:
-    """``integral_{-1/2}^{1/2} u sin(x u) du = 2 (sin(x/2) - (x/2) cos(x/2)) / x^2`` (odd in x)."""
-    out = np.empty_like(x)
-    small = np.abs(x) < 1e-3
-    xs = x[~small]
-    out[~small] = 2.0 * (np.sin(0.5 * xs) - 0.5 * xs * np.cos(0.5 * xs)) / (xs * xs)
-    out[small] = x[small] / 12.0
+    """``integral_{-1/2}^{1/2} u sin(x u) du = 2 (sin(x/2) - (x/2) cos(x/2)) / x^2`` (odd in x),
+    by its Taylor series where ``|x| / 2`` is below `flexdyn.ked.modal_run.MOMENT_SERIES` (the
+    compiled path's formula: the closed form's cancellation would cost digits there)."""
+    y = 0.5 * np.asarray(x, dtype=float)
+    out = np.empty_like(y)
+    small = np.abs(y) < MOMENT_SERIES
+    ys = y[~small]
+    out[~small] = (np.sin(ys) - ys * np.cos(ys)) / (2.0 * ys * ys)
+    out[small] = moment_series(y[small])
     return out
 
 
@@ -267,16 +285,7 @@ class ModalDuhamel(KedSolver):
             if mats.modes is None:
                 self.stats.eigensolves += 1
             if mats.damping is not None:  # per-mode ratios of these modes (Rayleigh, dashpots)
-                zeta_k = np.asarray(mats.damping, dtype=float)[: self.n_freq]
-                if np.any(zeta_k >= 1.0) or not np.all(np.isfinite(zeta_k)):
-                    i = int(np.argmax(~np.isfinite(zeta_k) | (zeta_k >= 1.0)))
-                    raise SolverError(
-                        f"KED modal solver: mode {i + 1} ({self._omega[i] / (2 * np.pi):.4g} Hz) at {where} has damping ratio "
-                        f"{zeta_k[i]:.3g} >= 1 (over-critical: Rayleigh alpha/(2 omega) + beta omega/2 plus the dashpots); "
-                        "the Duhamel steps need under-critical modes: lower the damping or keep fewer modes (n_modes)",
-                        step=k,
-                    )
-                self._zeta = zeta_k
+                self._zeta = self._checked_damping(mats, k, self._omega)
             self._Mphi = np.asarray(mats.M @ self._phi)
             self._G = self._drift_matrix(old_modes, dt) if self.options["switches"] == "corrected" else None
             self._eta = self._Mphi.T @ self._q
@@ -285,6 +294,8 @@ class ModalDuhamel(KedSolver):
                 self._solve_K = static_solver(mats, where=where)
                 self.stats.factorizations += 1
             self._M, self._K, self._T = mats.M, mats.K, mats.T
+        else:  # the same held structure as the segment before: it did not change in between
+            self._G = None
         assert self._eta is not None and self._etadot is not None
         omega, phi, zeta = self._omega, self._phi, self._zeta
         # the frequencies at this segment's ends (even where the held matrices repeat)
@@ -331,6 +342,93 @@ class ModalDuhamel(KedSolver):
         else:
             zs = vs = acc = np.zeros((0, mats.n_dof))
         return zs, vs, acc, omega
+
+    # -- the compiled path (flexdyn.ked.modal_run) ----------------------------------------------
+    def _loop(self, system: KedSystem, seg_t: FloatArray, out_t: FloatArray, bounds: NDArray[np.intp], hold: Hold,
+              load: LoadRule, progress: ProgressCallback | None, Z: FloatArray, V: FloatArray, A: FloatArray,
+              omegas: list[FloatArray]) -> None:
+        """Every segment in the compiled kernel where they all carry their modes (no drifting
+        frequencies, no static correction, dense matrices); else the per-segment path."""
+        segments = list(self._held_segments(system, seg_t, hold, load))
+        z_init, v_init = self._initial
+        self._start(segments[0][3], z_init, v_init)
+        if not all(self._compiled_fits(s[3]) for s in segments):
+            self._step_segments(segments, len(segments), out_t, bounds, progress, Z, V, A, omegas)
+            return
+        n, m = self.n_dof, self.n_freq
+        state = _KernelState(q=self._q.copy(), v=self._v.copy(), eta=np.zeros(m), etadot=np.zeros(m),
+                             phi=np.zeros((n, m)), omega=np.zeros(m), carry=np.zeros(2))
+        zeta = self._zeta
+        prev: SegmentMatrices | None = None
+        # chunks of segments whose stacked matrices stay near 8 MB
+        chunk = max(1, min(256, 1_000_000 // (n * n)))
+        for c0 in range(0, len(segments), chunk):
+            part = segments[c0 : c0 + chunk]
+            changed = np.empty(len(part), dtype=np.bool_)
+            zetas = np.empty((len(part), m))
+            for i, (k, _, _, mats, _) in enumerate(part):
+                changed[i] = prev is None or not same_segment_matrices(mats, prev.M, prev.K, prev.T)
+                if changed[i]:
+                    prev = mats
+                    if mats.damping is not None:
+                        zeta = self._checked_damping(mats, k, mats.modes[0])  # type: ignore[index]
+                zetas[i] = zeta
+            self._run_chunk(part, changed, zetas, out_t, bounds, state, Z, V, A, omegas)
+            if progress is not None:
+                for k, *_ in part:
+                    progress(k + 1, len(segments))
+        self._q, self._v, self._eta, self._etadot = state.q, state.v, state.eta, state.etadot
+        self._phi, self._omega, self._omega_end, self._zeta = state.phi, state.omega, state.omega.copy(), zeta
+        self._dt_last = float(state.carry[1])
+        self.stats.steps += len(segments)
+
+    def _compiled_fits(self, mats: SegmentMatrices) -> bool:
+        return (mats.modes is not None and mats.omega_ends is None and not self._correct(mats)
+                and isinstance(mats.M, np.ndarray) and mats.modes[1].shape[1] >= self.n_freq)
+
+    def _run_chunk(self, part: list[tuple[int, float, float, SegmentMatrices, FloatArray | None]], changed: NDArray[np.bool_],
+                   zetas: FloatArray, out_t: FloatArray, bounds: NDArray[np.intp], state: "_KernelState",
+                   Z: FloatArray, V: FloatArray, A: FloatArray, omegas: list[FloatArray]) -> None:
+        m = self.n_freq
+        ks = [k for k, *_ in part]
+        omega = np.stack([np.asarray(mats.modes[0][:m], dtype=float) for *_, mats, _ in part])  # type: ignore[index]
+        phi = np.stack([np.asarray(mats.modes[1][:, :m], dtype=float) for *_, mats, _ in part])  # type: ignore[index]
+        mphi = np.stack([mats.M for *_, mats, _ in part]) @ phi
+        P = np.stack([np.asarray(mats.P, dtype=float) for *_, mats, _ in part])
+        t_a = np.array([s[1] for s in part])
+        dt = np.array([s[2] for s in part]) - t_a
+        ramp = part[0][4] is not None
+        dP = (np.stack([s[4] for s in part]) - P) / dt[:, None] if ramp else P  # type: ignore[misc]
+        lo, hi = int(bounds[ks[0]]), int(bounds[ks[-1] + 1])
+        local_bounds = np.asarray(bounds[ks[0] : ks[-1] + 2], dtype=np.int64) - lo
+        seg_of = np.repeat(np.arange(len(part)), np.diff(local_bounds))
+        taus = out_t[lo:hi] - t_a[seg_of]
+        e_before, e_start, e_end = np.empty(len(part)), np.empty(len(part)), np.empty(len(part))
+        run_segments(omega, phi, mphi, zetas, P, dP, ramp, dt, changed, self.options["switches"] == "corrected",
+                     taus, local_bounds, state.q, state.v, state.eta, state.etadot, state.phi, state.omega, state.carry,
+                     Z[lo:hi], V[lo:hi], A[lo:hi], e_before, e_start, e_end)
+        omegas.append(omega)
+        for i, k in enumerate(ks):  # the divergence watch, booked in the segments' order
+            self._t_now = float(t_a[i])
+            if not np.isnan(e_before[i]):
+                self.energy.switched(e_start[i] - e_before[i], e_start[i])
+            self.energy.loaded(e_end[i] - e_start[i], e_start[i])
+
+    def _checked_damping(self, mats: SegmentMatrices, k: int, omega: FloatArray) -> FloatArray:
+        """The per-mode damping ratios ``mats`` carries (its modes' frequencies ``omega``, rad/s),
+        checked under-critical."""
+        assert mats.damping is not None
+        zeta_k = np.asarray(mats.damping, dtype=float)[: self.n_freq]
+        if np.any(zeta_k >= 1.0) or not np.all(np.isfinite(zeta_k)):
+            i = int(np.argmax(~np.isfinite(zeta_k) | (zeta_k >= 1.0)))
+            where = mats.label or f"segment {k}"
+            raise SolverError(
+                f"KED modal solver: mode {i + 1} ({omega[i] / (2 * np.pi):.4g} Hz) at {where} has damping ratio "
+                f"{zeta_k[i]:.3g} >= 1 (over-critical: Rayleigh alpha/(2 omega) + beta omega/2 plus the dashpots); "
+                "the Duhamel steps need under-critical modes: lower the damping or keep fewer modes (n_modes)",
+                step=k,
+            )
+        return zeta_k
 
     def _drift_matrix(self, old_modes: tuple[FloatArray, FloatArray] | None, dt: float) -> FloatArray | None:
         """``G = d(Phi^T K Phi)/dt`` in the held modes (``Lambda' + [C, Lambda]``, ``C`` the modes'
