@@ -354,7 +354,8 @@ def test_bad_arguments_are_named() -> None:
         integrate(system, [0, 1], "sagged")
 
 
-def test_compiled_samples_equal_the_transition_coefficients() -> None:
+@pytest.mark.parametrize("uniform", [False, True])
+def test_compiled_samples_equal_the_transition_coefficients(uniform: bool) -> None:
     """The compiled sample kernel (flexdyn.ked.modal_samples) against the numpy coefficients of
     `duhamel_coefficients` / `ramp_coefficients`, on both sides of the series limit
     (omega tau = 0.5), damped and undamped, with a ramp load: equal to round-off (1e-12 of the
@@ -366,6 +367,8 @@ def test_compiled_samples_equal_the_transition_coefficients() -> None:
     omega = np.array([0.0, 1e-3, 2.0, 40.0, 900.0])
     zeta = np.array([0.0, 0.3, 0.05, 0.0, 0.9])
     taus = np.concatenate([[0.0], np.geomspace(1e-6, 0.2, 40)])
+    if uniform:  # the recurrence from sample to sample (re-anchored every 32: 200 spans six anchors)
+        taus = np.linspace(0.0, 0.2, 200)
     eta0, etadot0, p, r = (rng.standard_normal(len(omega)) for _ in range(4))
     eta, etadot, etaddot = modal_samples(omega, zeta, taus, eta0, etadot0, p, r)
     a_zz, a_zv, a_zp, a_vz, a_vv, a_vp = duhamel_coefficients(omega[None, :], zeta[None, :], taus[:, None])

@@ -223,7 +223,7 @@ def run_segments(omega: FloatArray, phi: FloatArray, mphi: FloatArray, zeta: Flo
         etadot[:] = vs[n_at - 1]
         e_end[k] = _energy(w, eta, etadot)
         carry[1] = h
-        if hi > lo:
-            Z[lo:hi] = es[: n_at - 1] @ ph.T
-            V[lo:hi] = vs[: n_at - 1] @ ph.T
-            A[lo:hi] = as_[: n_at - 1] @ ph.T
+        if hi > lo:  # straight into the outputs (no temporaries)
+            np.dot(es[: n_at - 1], ph.T, Z[lo:hi])
+            np.dot(vs[: n_at - 1], ph.T, V[lo:hi])
+            np.dot(as_[: n_at - 1], ph.T, A[lo:hi])

@@ -26,6 +26,29 @@ _SERIES_LIMIT = 0.5  # as flexdyn.ked.modal._SERIES_LIMIT
 _SERIES_TERMS = 20
 
 
+#: uniformly spaced samples advance each mode's phase and decay by one rotation and one product
+#: per sample, re-anchored on the closed form every `_ANCHOR` samples: the recurrence's round-off
+#: grows by ~1e-16 a step, so it stays below 1e-14 between anchors
+_ANCHOR = 32
+#: offsets whose spacing departs from uniform by more than this (relative) take the closed form
+_UNIFORM = 1e-9
+
+
+@numba.njit(cache=True, nogil=True)
+def _uniform_step(taus: FloatArray) -> float:  # pragma: no cover (compiled)
+    """The spacing of ``taus`` if uniform (to `_UNIFORM` of it), else 0."""
+    n = taus.shape[0]
+    if n < 3:
+        return 0.0
+    step = (taus[n - 1] - taus[0]) / (n - 1)
+    if step <= 0.0:
+        return 0.0
+    for k in range(1, n):
+        if abs(taus[k] - taus[0] - k * step) > _UNIFORM * step:
+            return 0.0
+    return step
+
+
 @numba.njit(cache=True, nogil=True)
 def _samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatArray, etadot0: FloatArray,
              p: FloatArray, r: FloatArray, ramp: bool,
@@ -34,31 +57,31 @@ def _samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatA
     n = taus.shape[0]
     t2 = np.empty(_SERIES_TERMS)
     t3 = np.empty(_SERIES_TERMS)
+    step = _uniform_step(taus)
     for i in range(m):
         w = omega[i]
         z = zeta[i]
         wd = w * math.sqrt(1.0 - z * z)
         w2 = w * w
-        # series coefficients eps_j / (j + 2)!, eps_j / (j + 3)! (flexdyn.ked.modal._series)
-        eps_prev, eps = 0.0, 1.0
-        f2, f3 = 2.0, 6.0
-        for j in range(_SERIES_TERMS):
-            t2[j] = eps / f2
-            t3[j] = eps / f3
-            eps_prev, eps = eps, -2.0 * z * eps - eps_prev
-            f2 *= j + 3.0
-            f3 *= j + 4.0
+        have_table = False
+        e_ = c = sn = 0.0
+        if step > 0.0:  # one sample's rotation and decay
+            c_step, s_step, e_step = math.cos(wd * step), math.sin(wd * step), math.exp(-z * w * step)
         for k in range(n):
             tau = taus[k]
             if tau == 0.0:
-                e_ = 1.0
-                c = 1.0
+                e_, c, sn = 1.0, 1.0, 0.0
                 s = 0.0
             else:
-                e_ = math.exp(-z * w * tau)
-                x = wd * tau
-                c = math.cos(x)
-                s = tau * (math.sin(x) / x if x != 0.0 else 1.0)
+                if step > 0.0 and k % _ANCHOR != 0:
+                    c, sn = c * c_step - sn * s_step, sn * c_step + c * s_step
+                    e_ *= e_step
+                else:
+                    e_ = math.exp(-z * w * tau)
+                    x = wd * tau
+                    c = math.cos(x)
+                    sn = math.sin(x)
+                s = sn / wd if wd != 0.0 else tau
             h = e_ * s
             a_zz = e_ * (c + z * w * s)
             a_vv = e_ * (c - z * w * s)
@@ -68,6 +91,17 @@ def _samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatA
                 d = 0.0
                 e_r = 0.0
             elif x < _SERIES_LIMIT:
+                if not have_table:
+                    # series coefficients eps_j / (j + 2)!, eps_j / (j + 3)! (flexdyn.ked.modal._series)
+                    eps_prev, eps = 0.0, 1.0
+                    f2, f3 = 2.0, 6.0
+                    for j in range(_SERIES_TERMS):
+                        t2[j] = eps / f2
+                        t3[j] = eps / f3
+                        eps_prev, eps = eps, -2.0 * z * eps - eps_prev
+                        f2 *= j + 3.0
+                        f3 *= j + 4.0
+                    have_table = True
                 d = t2[_SERIES_TERMS - 1]
                 e_r = t3[_SERIES_TERMS - 1]
                 for j in range(_SERIES_TERMS - 2, -1, -1):
