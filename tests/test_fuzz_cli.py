@@ -112,7 +112,8 @@ def mutate(text: str, edits: list[tuple[int, int, int]]) -> str:
             break
         i = targets[line_choice % len(targets)]
         match = _ASSIGNMENT.match(lines[i])
-        assert match is not None
+        if match is None:  # an earlier edit of these removed this line
+            continue
         indent, key, eq, _ = match.groups()
         if action == 0:  # a hostile value
             lines[i] = f"{indent}{key}{eq}{HOSTILE_VALUES[value_choice % len(HOSTILE_VALUES)]}"
