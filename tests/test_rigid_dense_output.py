@@ -40,3 +40,32 @@ def test_resampling_outside_the_solved_span_is_refused(motions) -> None:  # type
     coarse, _ = motions
     with pytest.raises(ModelError, match="leave the solved span"):
         resample_motion(coarse, np.linspace(0.0, 25.0, 11))
+
+
+def _whole_grid(motion, new):  # type: ignore[no-untyped-def]
+    """The interpolants built over every grid node (what `resample_motion` must reproduce)."""
+    from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
+
+    t = motion.time
+    return {
+        "q": CubicHermiteSpline(t, motion.q, motion.qd, axis=0)(new),
+        "qd": CubicHermiteSpline(t, motion.qd, motion.qdd, axis=0)(new),
+        **{f: PchipInterpolator(t, getattr(motion, f), axis=0)(new)
+           for f in ("qdd", "lam", "kinetic", "potential", "driver_power", "external_power")},
+    }
+
+
+def test_resampling_a_few_instants_equals_the_whole_grid_bit_for_bit(motions) -> None:  # type: ignore[no-untyped-def]
+    # a few instants take only the nodes around them: the ends (the end slopes' three nodes),
+    # instants on nodes, neighbouring intervals and isolated ones, and the sine ramp's jumps
+    # (PCHIP's zero slopes where the slope changes sign) must all come out identical
+    _, fine = motions
+    t = fine.time
+    rng = np.random.default_rng(3)
+    picks = [np.array([t[0], t[1] + 0.3 * (t[2] - t[1]), t[-2] + 0.5 * (t[-1] - t[-2]), t[-1]]),
+             np.sort(rng.uniform(t[0], t[-1], 25)), np.concatenate([t[[0, 7, 8, 200]], t[[9]] + 1e-3, t[[-1]]])]
+    for new in picks:
+        new = np.unique(new)
+        dense, whole = resample_motion(fine, new), _whole_grid(fine, new)
+        for name, value in whole.items():
+            assert np.array_equal(getattr(dense, name), value), name

@@ -40,11 +40,13 @@ def resample_motion(motion: RigidMotion, times: FloatArray) -> RigidMotion:
             f"resample_motion: times {new[0]:.6g} to {new[-1]:.6g} s leave the solved span {t[0]:.6g} to {t[-1]:.6g} s"
         )
     new = np.clip(new, t[0], t[-1])
-    q = CubicHermiteSpline(t, motion.q, motion.qd, axis=0)(new)
-    qd = CubicHermiteSpline(t, motion.qd, motion.qdd, axis=0)(new)
+    nodes = _nodes_needed(t, new)
+    t = t[nodes]
+    q = CubicHermiteSpline(t, motion.q[nodes], motion.qd[nodes], axis=0)(new)
+    qd = CubicHermiteSpline(t, motion.qd[nodes], motion.qdd[nodes], axis=0)(new)
 
     def pchip(values: FloatArray) -> FloatArray:
-        return np.asarray(PchipInterpolator(t, values, axis=0)(new))
+        return np.asarray(PchipInterpolator(t, values[nodes], axis=0)(new))
 
     return dataclasses.replace(
         motion,
@@ -58,3 +60,16 @@ def resample_motion(motion: RigidMotion, times: FloatArray) -> RigidMotion:
         driver_power=pchip(motion.driver_power),
         external_power=pchip(motion.external_power),
     )
+
+
+def _nodes_needed(t: FloatArray, new: FloatArray) -> NDArray[np.int64] | slice:
+    """The grid nodes the interpolants at ``new`` depend on (all, ``slice(None)``, unless fewer):
+    the ends of each interval holding a new time and one neighbour on either side, since PCHIP's
+    slope at a node takes its two intervals (and an end node's, the first or last three nodes).
+    Between two runs of these nodes the splines get a spurious interval, which only shifts the
+    slopes at the runs' outer nodes, and no new time uses those: the values are the same, bit for
+    bit, as from the whole grid, at a cost that follows ``len(new)``, not ``len(t)`` (a KED run
+    resamples a 12000-sample motion at a few dozen segment middles)."""
+    interval = np.clip(np.searchsorted(t, new, side="right") - 1, 0, len(t) - 2)
+    nodes = np.unique(np.clip(interval[:, None] + np.arange(-1, 3), 0, len(t) - 1))
+    return nodes if len(nodes) < len(t) else slice(None)
