@@ -46,6 +46,7 @@ segment's structure, Hz).
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import time as _time
 import warnings
@@ -59,12 +60,14 @@ from scipy.interpolate import CubicSpline
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
-from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles, triple_bodies
+from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles
+from flexdyn.ked.cubic_samples import cubic_samples
 from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
 from flexdyn.ked.options import KedOptions
+from flexdyn.ked.point_frames import AttachmentFrames, attachment_frames
 from flexdyn.ked.reactions import constraint_forces, split_reactions
 from flexdyn.ked.selfcheck import Level, estimate_run_error
 from flexdyn.ked.resolution import broadband_start, fastest_rate, modes_below_cutoff, segments_for_motion
@@ -276,15 +279,17 @@ class _States:
         self.times = times
         self.boundary = boundary
         self.held = held
+        # the integrator asks once or twice per segment: a list's bisection, not numpy's per call
+        self._times = [float(t) for t in times]
+        self._near = 1e-12 * float(times[-1] - times[0])
 
     @property
     def n_dof(self) -> int:
         return self.boundary[0].n_dof
 
     def matrices(self, t: float) -> SegmentMatrices:
-        k = int(np.searchsorted(self.times, t, side="right")) - 1
-        span = float(self.times[-1] - self.times[0])
-        if 0 <= k < len(self.times) and abs(t - float(self.times[k])) <= 1e-12 * span:
+        k = bisect.bisect_right(self._times, t) - 1
+        if 0 <= k < len(self._times) and abs(t - self._times[k]) <= self._near:
             return self.boundary[k]
         return self.held[min(max(k, 0), len(self.held) - 1)]
 
@@ -299,8 +304,11 @@ class KedRun:
     integrator's coordinates: co-rotated if ``options["frame"]`` is, `flexdyn.ked.corotation`),
     ``omega`` (rad/s, (n_seg, n_modes)), ``options``, ``stats``, ``reactions``
     (`with_reactions`), ``held`` and ``boundary`` (the structures the integrator held on each
-    segment and those at the boundaries, in its coordinates). ``z``, ``zdot``, ``zddot``,
-    ``z_static``: the same in global axes, turned on first use (a self-check run needs ``z`` only).
+    segment and those at the boundaries, in its coordinates), ``frames`` (what turns the elastic
+    fields into the named points' and the flexible cylinders' ends' displacements,
+    `flexdyn.ked.point_frames`: shared by the runs on one structure and motion; ``None``: made on
+    first use). ``z``, ``zdot``, ``zddot``, ``z_static``: the same in global axes, turned on first
+    use (a self-check run needs the points' displacements only).
     """
 
     structure: InstantaneousStructure
@@ -314,7 +322,10 @@ class KedRun:
     held: list[StructureState]
     boundary: list[StructureState]
     reactions: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
+    frames: AttachmentFrames | None = None
     _global: dict[str, FloatArray] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
+    #: the attachments' displacements (`attachment_deviations`) per field, and the frames if made here
+    _attached: dict[str, Any] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
     def _in_global_axes(self, name: str) -> FloatArray:
         if name not in self._global:
@@ -409,7 +420,10 @@ def _run(
     structure = structures[(case_obj.name, flex_key)]
     cached_motion: RigidMotion | None = cache.get("rigid")
     if cached_motion is not rigid:
-        cache["rigid"], cache["instants"] = rigid, {}
+        cache["rigid"], cache["instants"], cache["frames"] = rigid, {}, {}
+    frames = cache.setdefault("frames", {})
+    if (case_obj.name, flex_key) not in frames:
+        frames[(case_obj.name, flex_key)] = attachment_frames(structure, rigid.q, output_attachments(structure))
     grid = rigid.time
     n_t = len(grid)
     if n_t < 2:
@@ -583,9 +597,9 @@ def _run(
             # matrices then act on the small remainder w only; its load -M z_s'' (- C z_s')
             spline = CubicSpline(times_p, z_qs[p0 : p1 + 1], axis=0)
 
-            # z_s'' and z_s' at every boundary and hold time of the piece, in one evaluation each
-            b_acc, b_rate = spline(times_p, 2), spline(times_p, 1)
-            h_acc, h_rate = spline(held_t, 2), spline(held_t, 1)
+            # z_s, z_s' and z_s'' at every boundary and hold time of the piece, in one pass each
+            b_at, b_rate, b_acc = cubic_samples(spline.x, spline.c, times_p, derivatives=2)
+            _, h_rate, h_acc = cubic_samples(spline.x, spline.c, held_t, derivatives=2)
 
             def residual(st: StructureState, mode: tuple[FloatArray, FloatArray] | None, z_j: FloatArray | None,
                          acc_at: FloatArray, rate_at: FloatArray) -> FloatArray:
@@ -603,14 +617,10 @@ def _run(
             b_loads = [residual(states[j], modes[j], zetas[j], b_acc[i], b_rate[i]) for i, j in enumerate(range(p0, p1 + 1))]
             h_loads = [residual(st, held_modes[j], held_zeta[j], h_acc[i], h_rate[i])
                        for i, (j, st) in enumerate(zip(range(p0, p1), held))]
-            base_z, base_v, base_a = spline(out_t), spline(out_t, 1), spline(out_t, 2)
-            w0, wv0 = z_now - spline(times_p[0]), v_now - spline(times_p[0], 1)
+            w0, wv0 = z_now - b_at[0], v_now - b_rate[0]
         else:
             b_loads = [states[j].P for j in range(p0, p1 + 1)]
             h_loads = [st.P for st in held]
-            base_z = np.zeros((len(out_t), n))
-            base_v = np.zeros_like(base_z)
-            base_a = np.zeros_like(base_z)
             w0, wv0 = z_now, v_now
         b_mats = [
             SegmentMatrices.unchecked(M=states[j].M, K=states[j].K, P=b_loads[i], T=states[j].T, modes=modes[j], damping=zetas[j],
@@ -629,12 +639,20 @@ def _run(
         response = integrate(
             _States(times_p, b_mats, h_mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, hold="midpoint", progress=callback, **opts
         )
-        z[sl] = base_z + response.z
-        zdot[sl] = base_v + response.zdot
-        zddot[sl] = base_a + response.zddot
+        # z = z_s + w: z_s written straight into the outputs (the sample before the piece may
+        # be its first: every row of the piece is overwritten), w added in place
+        outputs = (z[sl], zdot[sl], zddot[sl])
+        if use_split:
+            cubic_samples(spline.x, spline.c, out_t, derivatives=2, out=outputs)
+        else:
+            for part in outputs:
+                part[...] = 0.0
+        for part, w_part in zip(outputs, (response.z, response.zdot, response.zddot)):
+            part += w_part
         z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
         if p1 - p0 >= 2:
-            z_static[sl] = CubicSpline(times_p, z_grav[p0 : p1 + 1], axis=0)(out_t)
+            sag = CubicSpline(times_p, z_grav[p0 : p1 + 1], axis=0)
+            cubic_samples(sag.x, sag.c, out_t, out=(z_static[sl],))
         else:
             frac = (out_t - times_p[0]) / (times_p[-1] - times_p[0])
             z_static[sl] = z_grav[p0] + frac[:, None] * (z_grav[p1] - z_grav[p0])
@@ -697,6 +715,7 @@ def _run(
         stats=stats,
         held=held_states,
         boundary=states,
+        frames=frames[(case_obj.name, flex_key)],
     )
     return with_reactions(run) if reactions else run
 
@@ -729,9 +748,48 @@ def _host_displacements(structure: InstantaneousStructure, q: FloatArray, z_host
     return np.stack([u, v], axis=1)
 
 
+def output_attachments(structure: InstantaneousStructure) -> list[int]:
+    """The attachments whose displacements a run reports: the named points' (their first
+    carrier's) and the flexible cylinders' ends."""
+    points = [int(structure.point_att[p]) for p in structure.mechanism.points]
+    return points + [int(a) for a in structure.cyl_flex_base] + [int(a) for a in structure.cyl_flex_rod]
+
+
+def _frames_of(run: KedRun) -> AttachmentFrames:
+    if run.frames is not None:
+        return run.frames
+    if "frames" not in run._attached:
+        run._attached["frames"] = attachment_frames(run.structure, run.rigid.q, output_attachments(run.structure))
+    frames: AttachmentFrames = run._attached["frames"]
+    return frames
+
+
+def attachment_deviations(run: KedRun, field: str = "z") -> tuple[AttachmentFrames, FloatArray]:
+    """The frames of ``run`` and the elastic displacements (n_rows, n_t, 2) m of their attachments
+    (`output_attachments`) from ``field`` (``"z"``, ``"z_static"``...), kept on the run: only
+    their host DOF triples are turned to global axes (the self-check needs nothing else of a run)."""
+    frames = _frames_of(run)
+    key = f"field:{field}"
+    if key not in run._attached:
+        if field in run._global:
+            values, turn = run._global[field], False
+        else:
+            values, turn = run.elastic[field], run.options["frame"] == "co-rotated"
+        run._attached[key] = frames.displacements(values, turn)
+    out: FloatArray = run._attached[key]
+    return frames, out
+
+
+def _row_of(frames: AttachmentFrames, stack: FloatArray, a: int) -> FloatArray:
+    """Attachment ``a``'s displacements (n_t, 2) m in ``stack`` (zero where it has no host)."""
+    row = frames.row.get(int(a))
+    return stack[row] if row is not None else np.zeros((frames.n_t, 2))
+
+
 def cylinder_elastic(run: KedRun) -> dict[str, tuple[FloatArray, FloatArray]]:
     """Per flexible cylinder: (elongation m, spring force N, tension positive), each (n_t,)."""
     st, rigid = run.structure, run.rigid
+    frames, moved = attachment_deviations(run)
     out = {}
     for i, cyl in enumerate(st.cyl_flex):
         base = rigid.point_position(cyl.base, cyl.base_body)
@@ -739,8 +797,8 @@ def cylinder_elastic(run: KedRun) -> dict[str, tuple[FloatArray, FloatArray]]:
         axis = rod - base
         length = np.linalg.norm(axis, axis=1)
         e = axis / length[:, None]
-        ub = _attachment_displacements(st, rigid.q, run.z, int(st.cyl_flex_base[i]))
-        ur = _attachment_displacements(st, rigid.q, run.z, int(st.cyl_flex_rod[i]))
+        ub = _row_of(frames, moved, int(st.cyl_flex_base[i]))
+        ur = _row_of(frames, moved, int(st.cyl_flex_rod[i]))
         elong = np.sum(e * (ur - ub), axis=1)
         k = np.asarray(cyl.stiffness(length), dtype=float)
         out[cyl.name] = (elong, k * elong)
@@ -757,11 +815,11 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
     signals: dict[str, FloatArray] = {}
     units: dict[str, str] = {}
     paths: dict[str, tuple[FloatArray, FloatArray]] = {}
+    deviations, sags = point_deviations(run), point_deviations(run, "z_static")
     for point in mech.points:
         r = rigid.point_position(point)
-        d = point_displacements(st, rigid.q, run.z, point)
+        d, ds = deviations[point], sags[point]
         paths[point] = (r, d)
-        ds = point_displacements(st, rigid.q, run.z_static, point)
         signals[f"point:{point}"] = r + d
         signals[f"rigid_point:{point}"] = r
         signals[f"deviation:{point}"] = d
@@ -818,31 +876,22 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
     cyl_forces = {c.name: signals[f"cylinder_force:{c.name}"] for c in mech.cylinders}
     mesh = ked_fields(run, paths, forces, el_vm, cyl_forces, every=field_every) if fields else None
     return SimulationResult(method="ked", time=run.time, signals=signals, units=units, meta=meta, stats=run.stats, fields=mesh,
-                            end_state=ked_part_states(st, run.z[-1], run.zdot[-1]))
+                            end_state=ked_part_states(st, _last_in_global_axes(run, "z"), _last_in_global_axes(run, "zdot")))
+
+
+def _last_in_global_axes(run: KedRun, name: str) -> FloatArray:
+    """``run``'s field ``name`` at its last output instant, in global axes (the last row only)."""
+    if name in run._global or run.options["frame"] != "co-rotated":
+        return run._in_global_axes(name)[-1]
+    return to_global(run.structure, run.rigid.q[-1:], run.elastic[name][-1:])[0]
 
 
 def point_deviations(run: KedRun, field: str = "z") -> dict[str, FloatArray]:
     """Elastic deviation (n_t, 2) m of every named point of the mechanism (``field = "z_static"``:
-    its static sag). Only the points' host DOF triples are turned to global axes (the self-check
-    needs nothing else of a run)."""
-    st, q = run.structure, run.rigid.q
-    if field in run._global or run.options["frame"] != "co-rotated":
-        return {p: point_displacements(st, q, run._in_global_axes(field), p) for p in st.mechanism.points}
-    local = run.elastic[field]
-    owner = triple_bodies(st)
-    out = {}
-    for p in st.mechanism.points:
-        a = st.point_att[p]
-        if a < 0 or st.att.host[a][0] < 0:
-            out[p] = np.zeros((len(q), 2))
-            continue
-        host = st.att.host[a]
-        theta = q[:, 3 * int(owner[int(host[0]) // 3]) + 2]
-        c, s_ = np.cos(theta), np.sin(theta)
-        uc, vc = local[:, host[0]], local[:, host[1]]
-        z3 = np.stack([c * uc - s_ * vc, s_ * uc + c * vc, local[:, host[2]]], axis=1)
-        out[p] = _host_displacements(st, q, z3, a)
-    return out
+    its static sag), from `attachment_deviations`."""
+    frames, moved = attachment_deviations(run, field)
+    st = run.structure
+    return {p: _row_of(frames, moved, int(st.point_att[p])) for p in st.mechanism.points}
 
 
 def _level(run: KedRun) -> Level:

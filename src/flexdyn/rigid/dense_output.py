@@ -42,23 +42,22 @@ def resample_motion(motion: RigidMotion, times: FloatArray) -> RigidMotion:
     new = np.clip(new, t[0], t[-1])
     nodes = _nodes_needed(t, new)
     t = t[nodes]
-    q = CubicHermiteSpline(t, motion.q[nodes], motion.qd[nodes], axis=0)(new)
-    qd = CubicHermiteSpline(t, motion.qd[nodes], motion.qdd[nodes], axis=0)(new)
-
-    def pchip(values: FloatArray) -> FloatArray:
-        return np.asarray(PchipInterpolator(t, values[nodes], axis=0)(new))
-
+    # one interpolant per kind, all signals side by side: every column is interpolated on its
+    # own (the same numbers as one interpolant each), the per-interpolant setup paid once
+    hermite = CubicHermiteSpline(t, np.hstack([motion.q[nodes], motion.qd[nodes]]),
+                                 np.hstack([motion.qd[nodes], motion.qdd[nodes]]), axis=0)(new)
+    q, qd = np.split(np.asarray(hermite), [motion.q.shape[1]], axis=1)
+    fields = ("qdd", "lam", "kinetic", "potential", "driver_power", "external_power")
+    columns = [np.asarray(getattr(motion, f))[nodes].reshape(len(t), -1) for f in fields]
+    shapes = [np.asarray(getattr(motion, f)).shape[1:] for f in fields]
+    pchip = np.asarray(PchipInterpolator(t, np.hstack(columns), axis=0)(new))
+    parts = np.split(pchip, np.cumsum([c.shape[1] for c in columns])[:-1], axis=1)
     return dataclasses.replace(
         motion,
         time=new,
-        q=np.asarray(q),
-        qd=np.asarray(qd),
-        qdd=pchip(motion.qdd),
-        lam=pchip(motion.lam),
-        kinetic=pchip(motion.kinetic),
-        potential=pchip(motion.potential),
-        driver_power=pchip(motion.driver_power),
-        external_power=pchip(motion.external_power),
+        q=np.ascontiguousarray(q),
+        qd=np.ascontiguousarray(qd),
+        **{f: np.ascontiguousarray(part.reshape((len(new),) + shape)) for f, part, shape in zip(fields, parts, shapes)},
     )
 
 
