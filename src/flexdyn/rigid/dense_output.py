@@ -52,12 +52,11 @@ def resample_motion(motion: RigidMotion, times: FloatArray) -> RigidMotion:
     shapes = [np.asarray(getattr(motion, f)).shape[1:] for f in fields]
     pchip = np.asarray(PchipInterpolator(t, np.hstack(columns), axis=0)(new))
     parts = np.split(pchip, np.cumsum([c.shape[1] for c in columns])[:-1], axis=1)
+    qdd, lam, kinetic, potential, driver_power, external_power = (
+        np.ascontiguousarray(part.reshape((len(new),) + shape)) for part, shape in zip(parts, shapes))
     return dataclasses.replace(
-        motion,
-        time=new,
-        q=np.ascontiguousarray(q),
-        qd=np.ascontiguousarray(qd),
-        **{f: np.ascontiguousarray(part.reshape((len(new),) + shape)) for f, part, shape in zip(fields, parts, shapes)},
+        motion, time=new, q=np.ascontiguousarray(q), qd=np.ascontiguousarray(qd), qdd=qdd, lam=lam, kinetic=kinetic,
+        potential=potential, driver_power=driver_power, external_power=external_power,
     )
 
 
