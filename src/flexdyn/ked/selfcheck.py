@@ -100,11 +100,20 @@ def _largest_change(fine: dict[str, FloatArray], coarse: dict[str, FloatArray], 
     """Largest ``|d_fine - d_coarse|`` over the points and times (m), its point and time."""
     worst, where, at = 0.0, "", 0.0
     for p, d in fine.items():
-        diff = np.linalg.norm(d - coarse[p], axis=1)
+        diff = _lengths(d - coarse[p])
         k = int(np.argmax(diff))
         if diff[k] > worst or not where:
             worst, where, at = float(diff[k]), p, float(time[k])
     return worst, where, at
+
+
+def _lengths(v: FloatArray) -> FloatArray:
+    """Row lengths of ``v`` (n, k), the same sums as ``numpy.linalg.norm(v, axis=1)`` without its
+    general dispatch and temporaries (the self-check takes ~100 a run, of up to 12000 rows)."""
+    if v.shape[1] == 2:
+        x, y = v[:, 0], v[:, 1]
+        return np.asarray(np.sqrt(x * x + y * y))
+    return np.asarray(np.sqrt(np.einsum("ij,ij->i", v, v)))
 
 
 def observed_order(change_fine: float, change_coarse: float | None) -> tuple[float, float]:
@@ -164,7 +173,7 @@ def estimate_error(
 
 
 def _peak(deviations: dict[str, FloatArray]) -> float:
-    return max((float(np.max(np.linalg.norm(d, axis=1))) for d in deviations.values()), default=0.0)
+    return max((float(np.max(_lengths(d))) for d in deviations.values()), default=0.0)
 
 
 #: one self-check level: segments, total deviations and dynamic deviations (point -> (n_t, 2) m)
