@@ -20,7 +20,7 @@ from flexdyn.ked.attachments import axial_rows
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-__all__ = ["Joints", "block_index", "constraint_rows", "null_space_bases", "scatter_add"]
+__all__ = ["Joints", "block_index", "constraint_rows", "null_space_bases", "null_space_stack", "scatter_add"]
 
 
 class Joints(Protocol):
@@ -89,13 +89,18 @@ def constraint_rows(joints: Joints, pos: FloatArray, G: FloatArray, host: IntArr
 
 
 def null_space_bases(C: FloatArray, n: int, times: FloatArray, name: str) -> list[FloatArray]:
-    """Orthonormal bases ``T`` (n, n - rank) of the null spaces of the stacked ``C`` (n_s, rows, n),
+    """`null_space_stack`, one basis per instant."""
+    return list(null_space_stack(C, n, times, name))
+
+
+def null_space_stack(C: FloatArray, n: int, times: FloatArray, name: str) -> FloatArray:
+    """Orthonormal bases ``T`` (n_s, n, n - rank) of the null spaces of the stacked ``C`` (n_s, rows, n),
     by SVD of ``C^T``, rank decided at 1e-10 of the largest singular value. The rank must be the
     same at every instant and leave a free DOF, else the configuration is singular (SolverError
     at the first offending time)."""
     ns = len(C)
     if C.shape[1] == 0:
-        return [np.eye(n)] * ns
+        return np.broadcast_to(np.eye(n), (ns, n, n)).copy()
     U, S, _ = np.linalg.svd(np.transpose(C, (0, 2, 1)), full_matrices=True)
     ranks = np.sum(S > 1e-10 * S[:, :1], axis=1)
     if np.any(ranks != ranks[0]) or ranks[0] >= n:
@@ -106,7 +111,7 @@ def null_space_bases(C: FloatArray, n: int, times: FloatArray, name: str) -> lis
             time=float(times[bad]),
         )
     r0 = int(ranks[0])
-    return [np.ascontiguousarray(U[i, :, r0:]) for i in range(ns)]
+    return np.ascontiguousarray(U[:, :, r0:])
 
 
 def block_index(hosts: IntArray, n: int) -> tuple[IntArray, NDArray[np.bool_]]:

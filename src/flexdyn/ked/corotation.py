@@ -27,11 +27,11 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from flexdyn.ked.structure import InstantaneousStructure, StructureState
+from flexdyn.ked.structure import InstantaneousStructure, StackedStates, StructureState
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["triple_bodies", "triple_angles", "rotate_states", "rotate_triples", "to_global"]
+__all__ = ["triple_bodies", "triple_angles", "rotate_states", "rotate_stack", "rotate_triples", "turn_matrices", "to_global"]
 
 
 def triple_bodies(structure: InstantaneousStructure) -> NDArray[np.int64]:
@@ -127,27 +127,35 @@ def _turned(A: FloatArray, c: FloatArray, s: FloatArray) -> FloatArray:
 def rotate_states(structure: InstantaneousStructure, states: list[StructureState], q: FloatArray) -> list[StructureState]:
     """The states in co-rotated coordinates ``z_c = R^T z`` (``q`` (n_s, 3 n_bodies) at the states),
     all instants at once (``R^T A R`` of the block-diagonal rotations, elementwise)."""
+    C = np.stack([st.C for st in states if st.C is not None]) if states[0].C is not None else None
+    stack = StackedStates(
+        M=np.stack([st.M for st in states]), K=np.stack([st.K for st in states]), T=np.stack([st.T for st in states]),
+        P=np.stack([st.P for st in states]), P_gravity=np.stack([st.P_gravity for st in states]),
+        P_external=np.stack([st.P_external for st in states]),
+        cylinder_stiffness=np.stack([st.cylinder_stiffness for st in states]), labels=[st.label for st in states], C=C,
+    )
+    return rotate_stack(structure, stack, q).as_list()
+
+
+def turn_matrices(structure: InstantaneousStructure, A: FloatArray, q: FloatArray) -> FloatArray:
+    """``sym(R^T A R)`` of a stack of (n_dof, n_dof) matrices at configurations ``q`` (as `rotate_stack` turns M, K, C)."""
+    ang = triple_angles(structure, q)
+    return _turned(A, np.cos(ang), np.sin(ang))
+
+
+def rotate_stack(structure: InstantaneousStructure, stack: StackedStates, q: FloatArray) -> StackedStates:
+    """`rotate_states` of stacked states."""
     ang = triple_angles(structure, q)
     c, s = np.cos(ang), np.sin(ang)
-
-    def turn(A: FloatArray) -> FloatArray:  # R^T A R, stacked (symmetrised)
-        return _turned(A, c, s)
 
     def back(v: FloatArray) -> FloatArray:  # R^T v, stacked
         return rotate_triples(v, ang, inverse=True)
 
-    M = turn(np.stack([st.M for st in states]))
-    K = turn(np.stack([st.K for st in states]))
-    T = _to_body_axes(np.stack([st.T for st in states]), c, s, 1)
-    P, Pg, Pe = (back(np.stack([getattr(st, f) for st in states])) for f in ("P", "P_gravity", "P_external"))
-    C = turn(np.stack([st.C for st in states if st.C is not None])) if states[0].C is not None else None
-    return [
-        StructureState(
-            M=M[i], K=K[i], T=np.ascontiguousarray(T[i]), P=P[i], P_gravity=Pg[i], P_external=Pe[i],
-            cylinder_stiffness=st.cylinder_stiffness, label=st.label, C=None if C is None else C[i],
-        )
-        for i, st in enumerate(states)
-    ]
+    return StackedStates(
+        M=_turned(stack.M, c, s), K=_turned(stack.K, c, s), T=_to_body_axes(stack.T, c, s, 1),
+        P=back(stack.P), P_gravity=back(stack.P_gravity), P_external=back(stack.P_external),
+        cylinder_stiffness=stack.cylinder_stiffness, labels=stack.labels, C=None if stack.C is None else _turned(stack.C, c, s),
+    )
 
 
 def to_global(structure: InstantaneousStructure, q: FloatArray, z_c: FloatArray) -> FloatArray:

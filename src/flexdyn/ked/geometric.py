@@ -43,15 +43,19 @@ from flexdyn.rigid.simulate import RigidMotion
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["element_axial_forces", "geometric_stiffness_along", "centrifugal_softening_along", "quasi_static"]
+__all__ = ["element_axial_forces", "geometric_stiffness_along", "centrifugal_softening_along", "quasi_static", "quasi_static_stacked"]
 
 
 def quasi_static(states: list[StructureState]) -> FloatArray:
     """``T (T^T K T)^-1 T^T P`` of every state, batched: (n_s, n_dof) m, rad."""
-    T = np.stack([s.T for s in states])
+    return quasi_static_stacked(np.stack([s.K for s in states]), np.stack([s.T for s in states]), np.stack([s.P for s in states]))
+
+
+def quasi_static_stacked(K: FloatArray, T: FloatArray, P: FloatArray) -> FloatArray:
+    """`quasi_static` of stacked ``K`` (n_s, n, n), ``T`` (n_s, n, r), ``P`` (n_s, n)."""
     Tt = np.transpose(T, (0, 2, 1))
-    Kr = Tt @ np.stack([s.K for s in states]) @ T
-    rhs = np.einsum("sji,sj->si", T, np.stack([s.P for s in states]))
+    Kr = Tt @ K @ T
+    rhs = np.einsum("sji,sj->si", T, P)
     return np.asarray(np.einsum("sij,sj->si", T, np.linalg.solve(Kr, rhs[:, :, None])[:, :, 0]))
 
 
@@ -161,17 +165,16 @@ def geometric_stiffness_along(
     return np.asarray(0.5 * (K + np.transpose(K, (0, 2, 1))))
 
 
-def centrifugal_softening_along(structure: InstantaneousStructure, states: list[StructureState], qd: FloatArray) -> FloatArray:
+def centrifugal_softening_along(structure: InstantaneousStructure, states: list[StructureState] | FloatArray,
+                                qd: FloatArray) -> FloatArray:
     """``-Omega_b^2 M_t`` (n_s, n_dof, n_dof) of each body's translational mass (co-rotated
-    coordinates; the matrices of ``states``, angular velocities from ``qd`` (n_s, 3 n_bodies))."""
+    coordinates; the mass matrices of ``states``, or those stacked (n_s, n_dof, n_dof), angular
+    velocities from ``qd`` (n_s, 3 n_bodies))."""
     s = structure
     owner = triple_bodies(s)
     omega = qd[:, 3 * owner + 2]  # (n_s, n_triples)
     w = np.repeat(omega, 3, axis=1)  # per DOF
-    out = np.empty((len(states), s.n_dof, s.n_dof))
-    for i, st in enumerate(states):
-        Mt = st.M.copy()
-        Mt[s.rigid_dof + 2, s.rigid_dof + 2] -= s.rigid_inertia
-        # the mass is block-diagonal per body, so D M D = Omega_b^2 M_b
-        out[i] = -(w[i][:, None] * Mt * w[i][None, :])
-    return out
+    Mt = np.stack([st.M for st in states]) if isinstance(states, list) else np.array(states, dtype=float)
+    Mt[:, s.rigid_dof + 2, s.rigid_dof + 2] -= s.rigid_inertia
+    # the mass is block-diagonal per body, so D M D = Omega_b^2 M_b
+    return np.asarray(-(w[:, :, None] * Mt * w[:, None, :]))

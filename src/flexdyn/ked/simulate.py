@@ -59,9 +59,9 @@ from scipy.interpolate import CubicSpline
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
-from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles, triple_bodies
+from flexdyn.ked.corotation import rotate_stack, rotate_triples, to_global, triple_angles, triple_bodies, turn_matrices
 from flexdyn.ked.given_state import ked_part_states, read_ked_state
-from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static
+from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
 from flexdyn.ked.options import KedOptions
@@ -199,26 +199,61 @@ def prepared_states(
     geometric: bool = True,
     centrifugal: bool = True,
     cylinder_damping: FloatArray | None = None,
+    like: list[StructureState] | None = None,
 ) -> list[StructureState]:
     """The structures KED integrates, at the rigid grid samples ``rows``: assembled (batched),
     stiffened by the geometric stiffness of the kineto-static forces (and, co-rotated, the
     centrifugal softening), and turned into co-rotated coordinates (`frame`);
-    ``cylinder_damping`` (N s/m per flexible cylinder) adds the dashpots' ``C``."""
+    ``cylinder_damping`` (N s/m per flexible cylinder) adds the dashpots' ``C``.
+
+    ``like`` (with ``geometric=False``): the same instants prepared with the geometric stiffness
+    (same frame and dashpots): their ``M``, ``T`` and loads are those of the seed's structure bit
+    for bit (the geometric stiffness changes ``K`` alone), so only ``K`` is assembled."""
+    q = rigid.q[rows]
+    if like is not None and not geometric:  # the same structure but for K_geo: K alone is assembled
+        K = structure.stiffness_along(q, cylinder_stiffness=structure.cylinder_stiffness_along(q))
+        if frame == "co-rotated":
+            K = turn_matrices(structure, K, q)
+        return [dataclasses.replace(st, K=K[i]) for i, st in enumerate(like)]
     scales = rigid.mass_model.force_scale(rigid.time[rows]) if len(structure.force_att) else np.zeros((0, len(rows)))
     force_scales = scales.T if len(scales) else None
-    states = structure.states(
-        rigid.q[rows], rigid.qd[rows], rigid.qdd[rows], rigid.time[rows],
-        force_scales=force_scales, cylinder_stiffness=structure.cylinder_stiffness_along(rigid.q[rows]),
+    # on the stacks over the instants throughout (`StackedStates`); the states are views of them
+    stack = structure.stacked_states(
+        q, rigid.qd[rows], rigid.qdd[rows], rigid.time[rows],
+        force_scales=force_scales, cylinder_stiffness=structure.cylinder_stiffness_along(q),
         cylinder_damping=cylinder_damping,
     )
     if geometric:
-        K_geo = geometric_stiffness_along(structure, rigid, rows, quasi_static(states), force_scales)
+        K_geo = geometric_stiffness_along(structure, rigid, rows, quasi_static_stacked(stack.K, stack.T, stack.P), force_scales)
         if frame == "co-rotated" and centrifugal:
-            K_geo += centrifugal_softening_along(structure, states, rigid.qd[rows])
-        states = [dataclasses.replace(st, K=st.K + K_geo[i]) for i, st in enumerate(states)]
+            K_geo += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
+        stack.K = stack.K + K_geo
     if frame == "co-rotated":
-        states = rotate_states(structure, states, rigid.q[rows])
-    return states
+        stack = rotate_stack(structure, stack, q)
+    return stack.as_list()
+
+
+def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
+    """The prepared instants of ``key``'s structure with the geometric stiffness, where ``key``
+    (``(flexible, frame, geometric, centrifugal, dashpots)`` of `_run`'s cache) is without it
+    (any centrifugal choice: it acts through the geometric stiffness only); else empty."""
+    flex_key, frame, geometric, _, dashpots = key
+    if geometric:
+        return {}
+    return next((v for k, v in instants.items() if k[0] == flex_key and k[1] == frame and k[2] and k[4] == dashpots), {})
+
+
+def _prepare_instants(structure: InstantaneousStructure, rigid: RigidMotion, times: FloatArray, known: dict[float, dict[str, Any]],
+                      twin: dict[float, dict[str, Any]], **prepare: Any) -> None:
+    """`prepared_states` at ``times`` (the rigid motion's dense output where off its grid) into
+    ``known``; the instants ``twin`` holds (`_geometric_twin`) are made ``like`` them (K alone)."""
+    shared = np.array([t for t in times if float(t) in twin], dtype=float)
+    fresh = np.array([t for t in times if float(t) not in twin], dtype=float)
+    for todo, like in ((shared, True), (fresh, False)):
+        if len(todo):
+            motion, rows = _motion_at(rigid, todo)
+            states = prepared_states(structure, motion, rows, like=[twin[float(t)]["state"] for t in todo] if like else None, **prepare)
+            known.update({float(t): {"state": states[i]} for i, t in enumerate(todo)})
 
 
 def segment_times(grid: FloatArray, n_segments: int, jumps: NDArray[np.int64]
@@ -435,14 +470,13 @@ def _run(
     every_t = np.unique(np.concatenate([seg_t, mid_t]))
     dashpots = np.array([damping.cylinder_damping(c.name) for c in structure.cyl_flex])
     dashpots_on = bool(np.any(dashpots > 0))
-    known = cache["instants"].setdefault((flex_key, frame, geometric, centrifugal, tuple(dashpots) if dashpots_on else ()), {})
+    key = (flex_key, frame, geometric, centrifugal, tuple(dashpots) if dashpots_on else ())
+    known = cache["instants"].setdefault(key, {})
     todo_t = np.array([t for t in every_t if float(t) not in known])
     with single_blas_thread(structure.n_dof <= 1000):
         if len(todo_t):
-            motion, rows = _motion_at(rigid, todo_t)
-            fresh = prepared_states(structure, motion, rows, frame=frame, geometric=geometric, centrifugal=centrifugal,
-                                    cylinder_damping=dashpots if dashpots_on else None)
-            known.update({float(t): {"state": fresh[i]} for i, t in enumerate(todo_t)})
+            _prepare_instants(structure, rigid, todo_t, known, _geometric_twin(cache["instants"], key), frame=frame,
+                              geometric=geometric, centrifugal=centrifugal, cylinder_damping=dashpots if dashpots_on else None)
 
         def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
             missing = [float(t) for t in times if what not in known[float(t)]]

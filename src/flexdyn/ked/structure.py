@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from flexdyn.fem.frame2d import element_matrices, shear_parameter
 from flexdyn.ked.attachments import Attachments, attachment_geometry, axial_rows, positions_along
-from flexdyn.ked.constraints import block_index, constraint_rows, null_space_bases, scatter_add
+from flexdyn.ked.constraints import block_index, constraint_rows, null_space_stack, scatter_add
 from flexdyn.ked.flexible import FLEXIBLE_CHOICES, resolve_flexible
 from flexdyn.model.mechanism import BeamMember, Cylinder, LoadCase, Mechanism
 from flexdyn.model.sections import Section
@@ -61,6 +61,7 @@ __all__ = [
     "FLEXIBLE_CHOICES",
     "Attachments",
     "InstantaneousStructure",
+    "StackedStates",
     "StructureState",
     "build_structure",
     "resolve_flexible",
@@ -99,6 +100,34 @@ class StructureState:
     P_external: FloatArray
     label: str = ""
     C: FloatArray | None = None
+
+
+@dataclass(slots=True, kw_only=True)
+class StackedStates:
+    """`StructureState` fields stacked over instants (leading axis n_s), as
+    `InstantaneousStructure.stacked_states` assembles them: the preparation of KED's instants
+    works on the stacks and makes the per-instant states (views into them) last (`as_list`)."""
+
+    M: FloatArray
+    K: FloatArray
+    T: FloatArray
+    P: FloatArray
+    P_gravity: FloatArray
+    P_external: FloatArray
+    cylinder_stiffness: FloatArray
+    labels: list[str]
+    C: FloatArray | None = None
+
+    def as_list(self) -> list[StructureState]:
+        """One `StructureState` per instant (views into the stacks)."""
+        C = self.C
+        return [
+            StructureState(
+                M=self.M[i], K=self.K[i], T=self.T[i], P=self.P[i], P_gravity=self.P_gravity[i], P_external=self.P_external[i],
+                cylinder_stiffness=self.cylinder_stiffness[i], label=self.labels[i], C=None if C is None else C[i],
+            )
+            for i in range(len(self.labels))
+        ]
 
 
 @dataclass(slots=True, kw_only=True)
@@ -178,7 +207,23 @@ class InstantaneousStructure:
         cylinder_damping: FloatArray | None = None,
     ) -> list[StructureState]:
         """Assemble M, K, T and the loads at many rigid states ``(Q, Qd, Qdd)`` at once, vectorised
-        over time: the one assembly of the frozen structure (`state` is a batch of one).
+        over time: the one assembly of the frozen structure (`state` is a batch of one); the
+        arguments are those of `stacked_states`, whose stacks these states are views of."""
+        return self.stacked_states(Q, Qd, Qdd, times, force_scales=force_scales, cylinder_stiffness=cylinder_stiffness,
+                                   cylinder_damping=cylinder_damping).as_list()
+
+    def stacked_states(
+        self,
+        Q: FloatArray,
+        Qd: FloatArray,
+        Qdd: FloatArray,
+        times: FloatArray,
+        *,
+        force_scales: FloatArray | None = None,
+        cylinder_stiffness: FloatArray | None = None,
+        cylinder_damping: FloatArray | None = None,
+    ) -> StackedStates:
+        """`states`, stacked over the instants (`StackedStates`).
 
         ``Q, Qd, Qdd``: (n_s, 3 n_bodies); ``times`` (n_s,) s; ``force_scales`` (n_s, n_forces)
         scales the external forces (their signals at each time); ``cylinder_stiffness``
@@ -189,7 +234,6 @@ class InstantaneousStructure:
         ns = len(Q)
         g = self.gravity
         M = np.zeros((ns, n, n))
-        K = np.zeros((ns, n, n))
         P = np.zeros((ns, n))
         Pg = np.zeros((ns, n))
         Pe = np.zeros((ns, n))
@@ -206,19 +250,11 @@ class InstantaneousStructure:
             P[:, d + 2] += -self.rigid_inertia * Qdd[:, 3 * b + 2]
             Pg[:, d] += self.rigid_mass * g[0]
             Pg[:, d + 1] += self.rigid_mass * g[1]
-        # members
-        for b_m, lo, hi, K0, M0 in self._member_blocks:
+        # members (their stiffness: `_stiffness`)
+        for b_m, lo, hi, _, M0 in self._member_blocks:
             nn = (hi - lo) // 3
             thm = Q[:, 3 * b_m + 2]
-            R = np.zeros((ns, 3, 3))
-            R[:, 0, 0] = R[:, 1, 1] = np.cos(thm)
-            R[:, 0, 1] = -np.sin(thm)
-            R[:, 1, 0] = np.sin(thm)
-            R[:, 2, 2] = 1.0
-            K0r, M0r = K0.reshape(nn, 3, nn, 3), M0.reshape(nn, 3, nn, 3)
-            Km = np.einsum("sab,ibjc,sdc->siajd", R, K0r, R, optimize=True).reshape(ns, hi - lo, hi - lo)
-            Mm = np.einsum("sab,ibjc,sdc->siajd", R, M0r, R, optimize=True).reshape(ns, hi - lo, hi - lo)
-            K[:, lo:hi, lo:hi] += Km
+            Mm = _turned_blocks(M0, thm)
             M[:, lo:hi, lo:hi] += Mm
             nodes = self._member_nodes[b_m]
             loc = self.node_local[nodes]
@@ -266,11 +302,30 @@ class InstantaneousStructure:
             okh = host >= 0
             scatter_add(Pe, host[okh], np.einsum("skji,skj->ski", Gf, f)[:, okh])
             P += Pe
-        # flexible cylinders
+        K, k_cyl, C_all = self._stiffness(Q, pos, G, cylinder_stiffness, cylinder_damping)
+        # constraints and their null spaces
+        C = constraint_rows(self, pos, G, a.host, n)
+        Ts = null_space_stack(C, n, times, self.mechanism.name)
+        M = _symmetric(M)
+        K = _symmetric(K)
+        return StackedStates(M=M, K=K, T=Ts, P=P, P_gravity=Pg, P_external=Pe, cylinder_stiffness=k_cyl,
+                             labels=[f"t = {float(t):.6g} s" for t in times], C=C_all)
+
+    def _stiffness(self, Q: FloatArray, pos: FloatArray, G: FloatArray, cylinder_stiffness: FloatArray | None,
+                   cylinder_damping: FloatArray | None) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """The elastic stiffness (n_s, n, n) at configurations ``Q`` (attachment geometry ``pos``,
+        ``G``), not yet symmetrised: the members' turned body-frame ``K0``, then the flexible
+        cylinders' ``k b b^T``; the cylinders' stiffness (n_s, n_c) and the dashpots' ``C`` (or
+        None). The arguments are those of `stacked_states`."""
+        n, ns = self.n_dof, len(Q)
+        K = np.zeros((ns, n, n))
+        for b_m, lo, hi, K0, _ in self._member_blocks:
+            K[:, lo:hi, lo:hi] += _turned_blocks(K0, Q[:, 3 * b_m + 2])
         k_cyl = np.zeros((ns, len(self.cyl_flex)))
         Kf = K.reshape(ns, n * n)
+        C_all: FloatArray | None = None
         if len(self.cyl_flex):
-            B, hosts, length = axial_rows(pos, G, a.host, self.cyl_flex_base, self.cyl_flex_rod)
+            B, hosts, length = axial_rows(pos, G, self.att.host, self.cyl_flex_base, self.cyl_flex_rod)
             if cylinder_stiffness is not None:
                 k_cyl = np.asarray(cylinder_stiffness, dtype=float).reshape(ns, len(self.cyl_flex))
             else:
@@ -284,23 +339,14 @@ class InstantaneousStructure:
                 C = np.zeros((ns, n * n))
                 c_cyl = np.asarray(cylinder_damping, dtype=float).reshape(1, len(self.cyl_flex), 1, 1)
                 scatter_add(C, flat[valid], (c_cyl * BB).reshape(ns, -1)[:, valid.ravel()])
-                C_all: FloatArray | None = C.reshape(ns, n, n)
-            else:
-                C_all = None
-        else:
-            C_all = None
-        # constraints and their null spaces
-        C = constraint_rows(self, pos, G, a.host, n)
-        Ts = null_space_bases(C, n, times, self.mechanism.name)
-        M = 0.5 * (M + np.transpose(M, (0, 2, 1)))
-        K = 0.5 * (K + np.transpose(K, (0, 2, 1)))
-        return [
-            StructureState(
-                M=M[i], K=K[i], T=Ts[i], P=P[i], P_gravity=Pg[i], P_external=Pe[i], cylinder_stiffness=k_cyl[i],
-                label=f"t = {float(times[i]):.6g} s", C=None if C_all is None else C_all[i],
-            )
-            for i in range(ns)
-        ]
+                C_all = C.reshape(ns, n, n)
+        return K, k_cyl, C_all
+
+    def stiffness_along(self, Q: FloatArray, *, cylinder_stiffness: FloatArray | None = None) -> FloatArray:
+        """The ``K`` of `stacked_states` alone (symmetrised, global axes, no dashpots), bit for bit:
+        the seed's structure of instants whose ``M``, ``T`` and loads are known already."""
+        pos, G = self.attachment_geometry(Q)
+        return _symmetric(self._stiffness(Q, pos, G, cylinder_stiffness, None)[0])
 
     def state(
         self,
@@ -350,6 +396,23 @@ class InstantaneousStructure:
         """Rigid global positions of body-fixed points over configurations ``q`` (n_t, 3 n_b):
         (n_t, k, 2) m (`flexdyn.ked.attachments.positions_along`)."""
         return positions_along(q, body, local)
+
+
+def _symmetric(A: FloatArray) -> FloatArray:
+    """``(A + A^T) / 2`` of a stack (n_s, n, n)."""
+    return np.asarray(0.5 * (A + np.transpose(A, (0, 2, 1))))
+
+
+def _turned_blocks(A0: FloatArray, theta: FloatArray) -> FloatArray:
+    """``R A0 R^T`` (n_s, m, m) of a member's body-frame matrix ``A0`` (m, m), ``R`` block-diagonal
+    of each node's rotation by the member's angles ``theta`` (n_s,)."""
+    ns, nn = len(theta), len(A0) // 3
+    R = np.zeros((ns, 3, 3))
+    R[:, 0, 0] = R[:, 1, 1] = np.cos(theta)
+    R[:, 0, 1] = -np.sin(theta)
+    R[:, 1, 0] = np.sin(theta)
+    R[:, 2, 2] = 1.0
+    return np.asarray(np.einsum("sab,ibjc,sdc->siajd", R, A0.reshape(nn, 3, nn, 3), R, optimize=True).reshape(ns, 3 * nn, 3 * nn))
 
 
 def build_structure(mechanism: Mechanism, case: LoadCase, flexible: str | Sequence[str] = "all") -> InstantaneousStructure:
