@@ -83,12 +83,17 @@ Frame = Literal["co-rotated", "global"]
 
 __all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times"]
 
-def _reduced(states: list[StructureState], which: str) -> tuple[FloatArray, FloatArray]:
-    """``(T, T^T A T)`` stacked over ``states``, ``A`` their ``M`` or ``K`` (symmetrised)."""
-    T = np.stack([s.T for s in states])
-    A = np.stack([getattr(s, which) for s in states])
+def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
+    """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
     Ar = np.transpose(T, (0, 2, 1)) @ A @ T
-    return T, 0.5 * (Ar + np.transpose(Ar, (0, 2, 1)))
+    return np.asarray(0.5 * (Ar + np.transpose(Ar, (0, 2, 1))))
+
+
+def reduced_stiffness(states: list[StructureState]) -> FloatArray:
+    """``T^T K T`` (symmetrised) of every state, (n_s, r, r): what `static_responses` and
+    `natural_modes` both reduce (either takes it given, so an instant needing both reduces once;
+    each instant's product is its own, whatever the batch)."""
+    return _reduce(np.stack([s.T for s in states]), np.stack([s.K for s in states]))
 
 
 def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
@@ -101,10 +106,12 @@ def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
         ) from exc
 
 
-def static_responses(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray]:
+def static_responses(states: list[StructureState], Kr: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` of
-    every state (batched Cholesky of ``T^T K T``), each (n_states, n_dof)."""
-    T, Kr = _reduced(states, "K")
+    every state (batched Cholesky of ``T^T K T``, or of ``Kr``: their `reduced_stiffness`),
+    each (n_states, n_dof)."""
+    T = np.stack([s.T for s in states])
+    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
     P, Pg, Pe = (np.stack([getattr(s, f) for s in states]) for f in ("P", "P_gravity", "P_external"))
     rhs = np.stack([P, Pg, Pg + Pe], axis=2)  # (n_s, n, 3)
     Lk = _cholesky(Kr, states)
@@ -113,12 +120,13 @@ def static_responses(states: list[StructureState]) -> tuple[FloatArray, FloatArr
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
-def natural_modes(states: list[StructureState]) -> list[tuple[FloatArray, FloatArray]]:
+def natural_modes(states: list[StructureState], Kr: FloatArray | None = None) -> list[tuple[FloatArray, FloatArray]]:
     """Natural angular frequencies (rad/s) and mass-normalised modes (in the full coordinates) of
     every state: batched Cholesky of ``T^T M T`` and the standard symmetric eigenproblem of
-    ``L^-1 (T^T K T) L^-T``."""
-    T, Mr = _reduced(states, "M")
-    _, Kr = _reduced(states, "K")
+    ``L^-1 (T^T K T) L^-T`` (``Kr``: the states' `reduced_stiffness`, if known)."""
+    T = np.stack([s.T for s in states])
+    Mr = _reduce(T, np.stack([s.M for s in states]))
+    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
     Linv = np.linalg.inv(_cholesky(Mr, states))
     A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
     lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
@@ -231,6 +239,16 @@ def prepared_states(
     if frame == "co-rotated":
         stack = rotate_stack(structure, stack, q)
     return stack.as_list()
+
+
+def _reduced_stiffness_of(entries: list[dict[str, Any]]) -> FloatArray:
+    """`reduced_stiffness` of prepared instants (`_run`'s cache entries), taken where an entry
+    keeps it (``"Kr"``), computed for the others."""
+    need = [e["state"] for e in entries if "Kr" not in e]
+    if len(need) == len(entries):
+        return reduced_stiffness(need)
+    fresh = iter(reduced_stiffness(need)) if need else iter(())
+    return np.stack([e["Kr"] if "Kr" in e else next(fresh) for e in entries])
 
 
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
@@ -482,9 +500,15 @@ def _run(
             missing = [float(t) for t in times if what not in known[float(t)]]
             if missing:
                 sts = [known[t]["state"] for t in missing]
-                values = list(zip(*static_responses(sts))) if what == "static" else natural_modes(sts)
-                for t, v in zip(missing, values):
+                # T^T K T once per instant: the static responses leave it for the modes
+                Kr = _reduced_stiffness_of([known[t] for t in missing])
+                values = list(zip(*static_responses(sts, Kr))) if what == "static" else natural_modes(sts, Kr)
+                for t, v, kr in zip(missing, values, Kr):
                     known[t][what] = v
+                    if what == "static" and "modes" not in known[t]:
+                        known[t]["Kr"] = kr
+                    else:
+                        known[t].pop("Kr", None)
 
         # the static responses are needed at the boundaries (loads, split), the modes where the
         # matrices are held, at both ends of a jump interval, at the boundaries of a damped split
