@@ -488,12 +488,12 @@ def _run(
     every_t = np.unique(np.concatenate([seg_t, mid_t]))
     dashpots = np.array([damping.cylinder_damping(c.name) for c in structure.cyl_flex])
     dashpots_on = bool(np.any(dashpots > 0))
-    key = (flex_key, frame, geometric, centrifugal, tuple(dashpots) if dashpots_on else ())
-    known = cache["instants"].setdefault(key, {})
+    instants_key = (flex_key, frame, geometric, centrifugal, tuple(dashpots) if dashpots_on else ())
+    known = cache["instants"].setdefault(instants_key, {})
     todo_t = np.array([t for t in every_t if float(t) not in known])
     with single_blas_thread(structure.n_dof <= 1000):
         if len(todo_t):
-            _prepare_instants(structure, rigid, todo_t, known, _geometric_twin(cache["instants"], key), frame=frame,
+            _prepare_instants(structure, rigid, todo_t, known, _geometric_twin(cache["instants"], instants_key), frame=frame,
                               geometric=geometric, centrifugal=centrifugal, cylinder_damping=dashpots if dashpots_on else None)
 
         def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
