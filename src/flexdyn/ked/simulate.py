@@ -60,10 +60,10 @@ from scipy.interpolate import CubicSpline
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
-from flexdyn.ked.corotation import rotate_states, rotate_triples, to_global, triple_angles
+from flexdyn.ked.corotation import rotate_stack, rotate_triples, to_global, triple_angles, turn_matrices
 from flexdyn.ked.cubic_samples import cubic_samples
 from flexdyn.ked.given_state import ked_part_states, read_ked_state
-from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static
+from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
 from flexdyn.ked.options import KedOptions
@@ -86,12 +86,17 @@ Frame = Literal["co-rotated", "global"]
 
 __all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times"]
 
-def _reduced(states: list[StructureState], which: str) -> tuple[FloatArray, FloatArray]:
-    """``(T, T^T A T)`` stacked over ``states``, ``A`` their ``M`` or ``K`` (symmetrised)."""
-    T = np.stack([s.T for s in states])
-    A = np.stack([getattr(s, which) for s in states])
+def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
+    """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
     Ar = np.transpose(T, (0, 2, 1)) @ A @ T
-    return T, 0.5 * (Ar + np.transpose(Ar, (0, 2, 1)))
+    return np.asarray(0.5 * (Ar + np.transpose(Ar, (0, 2, 1))))
+
+
+def reduced_stiffness(states: list[StructureState]) -> FloatArray:
+    """``T^T K T`` (symmetrised) of every state, (n_s, r, r): what `static_responses` and
+    `natural_modes` both reduce (either takes it given, so an instant needing both reduces once;
+    each instant's product is its own, whatever the batch)."""
+    return _reduce(np.stack([s.T for s in states]), np.stack([s.K for s in states]))
 
 
 def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
@@ -104,10 +109,12 @@ def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
         ) from exc
 
 
-def static_responses(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray]:
+def static_responses(states: list[StructureState], Kr: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` of
-    every state (batched Cholesky of ``T^T K T``), each (n_states, n_dof)."""
-    T, Kr = _reduced(states, "K")
+    every state (batched Cholesky of ``T^T K T``, or of ``Kr``: their `reduced_stiffness`),
+    each (n_states, n_dof)."""
+    T = np.stack([s.T for s in states])
+    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
     P, Pg, Pe = (np.stack([getattr(s, f) for s in states]) for f in ("P", "P_gravity", "P_external"))
     rhs = np.stack([P, Pg, Pg + Pe], axis=2)  # (n_s, n, 3)
     Lk = _cholesky(Kr, states)
@@ -116,12 +123,13 @@ def static_responses(states: list[StructureState]) -> tuple[FloatArray, FloatArr
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
-def natural_modes(states: list[StructureState]) -> list[tuple[FloatArray, FloatArray]]:
+def natural_modes(states: list[StructureState], Kr: FloatArray | None = None) -> list[tuple[FloatArray, FloatArray]]:
     """Natural angular frequencies (rad/s) and mass-normalised modes (in the full coordinates) of
     every state: batched Cholesky of ``T^T M T`` and the standard symmetric eigenproblem of
-    ``L^-1 (T^T K T) L^-T``."""
-    T, Mr = _reduced(states, "M")
-    _, Kr = _reduced(states, "K")
+    ``L^-1 (T^T K T) L^-T`` (``Kr``: the states' `reduced_stiffness`, if known)."""
+    T = np.stack([s.T for s in states])
+    Mr = _reduce(T, np.stack([s.M for s in states]))
+    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
     Linv = np.linalg.inv(_cholesky(Mr, states))
     A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
     lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
@@ -202,26 +210,71 @@ def prepared_states(
     geometric: bool = True,
     centrifugal: bool = True,
     cylinder_damping: FloatArray | None = None,
+    like: list[StructureState] | None = None,
 ) -> list[StructureState]:
     """The structures KED integrates, at the rigid grid samples ``rows``: assembled (batched),
     stiffened by the geometric stiffness of the kineto-static forces (and, co-rotated, the
     centrifugal softening), and turned into co-rotated coordinates (`frame`);
-    ``cylinder_damping`` (N s/m per flexible cylinder) adds the dashpots' ``C``."""
+    ``cylinder_damping`` (N s/m per flexible cylinder) adds the dashpots' ``C``.
+
+    ``like`` (with ``geometric=False``): the same instants prepared with the geometric stiffness
+    (same frame and dashpots): their ``M``, ``T`` and loads are those of the seed's structure bit
+    for bit (the geometric stiffness changes ``K`` alone), so only ``K`` is assembled."""
+    q = rigid.q[rows]
+    if like is not None and not geometric:  # the same structure but for K_geo: K alone is assembled
+        K = structure.stiffness_along(q, cylinder_stiffness=structure.cylinder_stiffness_along(q))
+        if frame == "co-rotated":
+            K = turn_matrices(structure, K, q)
+        return [dataclasses.replace(st, K=K[i]) for i, st in enumerate(like)]
     scales = rigid.mass_model.force_scale(rigid.time[rows]) if len(structure.force_att) else np.zeros((0, len(rows)))
     force_scales = scales.T if len(scales) else None
-    states = structure.states(
-        rigid.q[rows], rigid.qd[rows], rigid.qdd[rows], rigid.time[rows],
-        force_scales=force_scales, cylinder_stiffness=structure.cylinder_stiffness_along(rigid.q[rows]),
+    # on the stacks over the instants throughout (`StackedStates`); the states are views of them
+    stack = structure.stacked_states(
+        q, rigid.qd[rows], rigid.qdd[rows], rigid.time[rows],
+        force_scales=force_scales, cylinder_stiffness=structure.cylinder_stiffness_along(q),
         cylinder_damping=cylinder_damping,
     )
     if geometric:
-        K_geo = geometric_stiffness_along(structure, rigid, rows, quasi_static(states), force_scales)
+        K_geo = geometric_stiffness_along(structure, rigid, rows, quasi_static_stacked(stack.K, stack.T, stack.P), force_scales)
         if frame == "co-rotated" and centrifugal:
-            K_geo += centrifugal_softening_along(structure, states, rigid.qd[rows])
-        states = [dataclasses.replace(st, K=st.K + K_geo[i]) for i, st in enumerate(states)]
+            K_geo += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
+        stack.K = stack.K + K_geo
     if frame == "co-rotated":
-        states = rotate_states(structure, states, rigid.q[rows])
-    return states
+        stack = rotate_stack(structure, stack, q)
+    return stack.as_list()
+
+
+def _reduced_stiffness_of(entries: list[dict[str, Any]]) -> FloatArray:
+    """`reduced_stiffness` of prepared instants (`_run`'s cache entries), taken where an entry
+    keeps it (``"Kr"``), computed for the others."""
+    need = [e["state"] for e in entries if "Kr" not in e]
+    if len(need) == len(entries):
+        return reduced_stiffness(need)
+    fresh = iter(reduced_stiffness(need)) if need else iter(())
+    return np.stack([e["Kr"] if "Kr" in e else next(fresh) for e in entries])
+
+
+def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
+    """The prepared instants of ``key``'s structure with the geometric stiffness, where ``key``
+    (``(flexible, frame, geometric, centrifugal, dashpots)`` of `_run`'s cache) is without it
+    (any centrifugal choice: it acts through the geometric stiffness only); else empty."""
+    flex_key, frame, geometric, _, dashpots = key
+    if geometric:
+        return {}
+    return next((v for k, v in instants.items() if k[0] == flex_key and k[1] == frame and k[2] and k[4] == dashpots), {})
+
+
+def _prepare_instants(structure: InstantaneousStructure, rigid: RigidMotion, times: FloatArray, known: dict[float, dict[str, Any]],
+                      twin: dict[float, dict[str, Any]], **prepare: Any) -> None:
+    """`prepared_states` at ``times`` (the rigid motion's dense output where off its grid) into
+    ``known``; the instants ``twin`` holds (`_geometric_twin`) are made ``like`` them (K alone)."""
+    shared = np.array([t for t in times if float(t) in twin], dtype=float)
+    fresh = np.array([t for t in times if float(t) not in twin], dtype=float)
+    for todo, like in ((shared, True), (fresh, False)):
+        if len(todo):
+            motion, rows = _motion_at(rigid, todo)
+            states = prepared_states(structure, motion, rows, like=[twin[float(t)]["state"] for t in todo] if like else None, **prepare)
+            known.update({float(t): {"state": states[i]} for i, t in enumerate(todo)})
 
 
 def segment_times(grid: FloatArray, n_segments: int, jumps: NDArray[np.int64]
@@ -449,22 +502,27 @@ def _run(
     every_t = np.unique(np.concatenate([seg_t, mid_t]))
     dashpots = np.array([damping.cylinder_damping(c.name) for c in structure.cyl_flex])
     dashpots_on = bool(np.any(dashpots > 0))
-    known = cache["instants"].setdefault((flex_key, frame, geometric, centrifugal, tuple(dashpots) if dashpots_on else ()), {})
+    instants_key = (flex_key, frame, geometric, centrifugal, tuple(dashpots) if dashpots_on else ())
+    known = cache["instants"].setdefault(instants_key, {})
     todo_t = np.array([t for t in every_t if float(t) not in known])
     with single_blas_thread(structure.n_dof <= 1000):
         if len(todo_t):
-            motion, rows = _motion_at(rigid, todo_t)
-            fresh = prepared_states(structure, motion, rows, frame=frame, geometric=geometric, centrifugal=centrifugal,
-                                    cylinder_damping=dashpots if dashpots_on else None)
-            known.update({float(t): {"state": fresh[i]} for i, t in enumerate(todo_t)})
+            _prepare_instants(structure, rigid, todo_t, known, _geometric_twin(cache["instants"], instants_key), frame=frame,
+                              geometric=geometric, centrifugal=centrifugal, cylinder_damping=dashpots if dashpots_on else None)
 
         def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
             missing = [float(t) for t in times if what not in known[float(t)]]
             if missing:
                 sts = [known[t]["state"] for t in missing]
-                values = list(zip(*static_responses(sts))) if what == "static" else natural_modes(sts)
-                for t, v in zip(missing, values):
+                # T^T K T once per instant: the static responses leave it for the modes
+                Kr = _reduced_stiffness_of([known[t] for t in missing])
+                values = list(zip(*static_responses(sts, Kr))) if what == "static" else natural_modes(sts, Kr)
+                for t, v, kr in zip(missing, values, Kr):
                     known[t][what] = v
+                    if what == "static" and "modes" not in known[t]:
+                        known[t]["Kr"] = kr
+                    else:
+                        known[t].pop("Kr", None)
 
         # the static responses are needed at the boundaries (loads, split), the modes where the
         # matrices are held, at both ends of a jump interval, at the boundaries of a damped split
