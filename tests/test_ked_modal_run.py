@@ -91,3 +91,19 @@ def test_moment_series_and_closed_form_agree_where_they_meet() -> None:
     x = np.array([-3.0, -0.3, -1e-4, 0.0, 2e-4, 0.49, 0.51, 7.0])
     direct = np.where(x == 0, 0.0, 2 * (np.sin(x / 2) - (x / 2) * np.cos(x / 2)) / np.where(x == 0, 1, x * x))
     np.testing.assert_allclose(modal._moment(x), direct, rtol=1e-7, atol=1e-12)
+
+
+def test_divergence_is_stopped_at_the_same_time_on_both_paths(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the seed's recursion in global axes (tests/test_ked_issue11.py): the energy ledger, booked
+    # after the compiled chunk, must stop it at the same segment as the per-segment path
+    from flexdyn.errors import SolverError
+
+    mech, case = load_example("simeon_slider_crank")
+    o = KedOptions(frame="global", geometric=False, mode_cutoff=None, n_segments=40, check="off", switches="sudden")
+    with pytest.raises(SolverError, match="diverges") as compiled:
+        run_ked(mech, case, o)
+    monkeypatch.setattr(modal.ModalDuhamel, "_compiled_fits", lambda self, mats: False)
+    with pytest.raises(SolverError, match="diverges") as per_segment:
+        run_ked(mech, case, o)
+    assert compiled.value.time == per_segment.value.time
+    assert str(compiled.value) == str(per_segment.value)
