@@ -134,15 +134,21 @@ def _corrected(w: FloatArray, zeta: FloatArray, at: FloatArray, dt: float, eta0:
     scale = 0.5 * dt * dt
     b_re = np.zeros(m)
     b_im = np.zeros(m)
+    # M(dm) is odd in the pair (dm_ji = -dm_ij, exactly: the same products and one subtraction
+    # reversed) and M(dp) even: each pair's moments serve both of its entries
     for i in range(m):
         yi = 0.5 * w[i] * dt
-        for j in range(m):
-            g = G[i, j] / w[j]
+        for j in range(i, m):
             yj = 0.5 * w[j] * dt
             m_dm = _moment(yj - yi, sn[j] * cs[i] - cs[j] * sn[i], cs[j] * cs[i] + sn[j] * sn[i])
             m_dp = _moment(yj + yi, sn[j] * cs[i] + cs[j] * sn[i], cs[j] * cs[i] - sn[j] * sn[i])
+            g = G[i, j] / w[j]
             b_re[i] += g * (m_dm + m_dp) * a_re[j]
             b_im[i] += g * (m_dm - m_dp) * a_im[j]
+            if j != i:
+                g = G[j, i] / w[i]
+                b_re[j] += g * (m_dp - m_dm) * a_re[i]
+                b_im[j] -= g * (m_dm + m_dp) * a_im[i]
     eta_h = np.empty(m)
     etadot_h = np.empty(m)
     for i in range(m):
