@@ -193,3 +193,63 @@ def test_the_spawn_start_method_gives_the_same_results(monkeypatch) -> None:  # 
     assert run_work(work, workers=2) == [divmod(17, i + 1) for i in range(4)]
     with pytest.raises(ZeroDivisionError):
         run_work([Work(name="zero", fn=divmod, args=(1, 0)), Work(name="one", fn=divmod, args=(1, 1))], workers=2)
+
+
+# ---- this process as one of the workers (here=True, the forging study's pool) -----------------
+
+
+def test_here_runs_pieces_in_this_process_too_and_keeps_the_order() -> None:
+    work = [Work(name=f"w{i}", fn=timed_nap_pid, args=(0.05 * (i % 3),), cost=float(i % 3)) for i in range(9)]
+    done: list[str] = []
+    results = run_work(work, workers=2, here=True, on_done=done.append)
+    assert [r[0] for r in results] == [0.05 * (i % 3) for i in range(9)]
+    pids = {pid for _, pid in results}
+    assert os.getpid() in pids and len(pids) == 2  # this process and one started worker
+    assert sorted(done) == sorted(w.name for w in work)
+    assert multiprocessing.active_children() == []
+
+
+def timed_nap_pid(seconds: float) -> tuple[float, int]:
+    time.sleep(seconds)
+    return seconds, os.getpid()
+
+
+def test_here_brings_arrays_back_equal_and_writable() -> None:
+    # the worker's arrays cross its socket raw (one call each way), this process's not at all
+    results = run_work([Work(name="nap", fn=timed_nap, args=(0.3,), cost=2.0), Work(name="arrays", fn=arrays, cost=1.0),
+                        Work(name="big", fn=np.arange, args=(3_000_000.0,), cost=3.0)], workers=2, here=True)
+    back, big = results[1], results[2]
+    assert np.array_equal(big, np.arange(3_000_000.0)) and big.flags.writeable
+    for key, value in arrays().items():
+        if isinstance(value, np.ndarray):
+            assert back[key].dtype == value.dtype and np.array_equal(back[key], value), key
+
+
+def test_here_raises_a_workers_error_and_ends_the_worker() -> None:
+    # the costlier piece goes to the started worker first
+    with pytest.raises(ModelError) as info:
+        run_work([Work(name="lifting_tau20", fn=bad_model, args=("boom",), cost=2.0),
+                  Work(name="other", fn=timed_nap, args=(0.3,), cost=1.0)], workers=2, here=True)
+    assert any("lifting_tau20" in note for note in info.value.__notes__)
+    assert multiprocessing.active_children() == []
+
+
+def test_here_names_a_worker_that_dies() -> None:
+    start = time.monotonic()
+    with pytest.raises(WorkerDied, match=r"running 'leaning_middle' was killed by signal 9"):
+        run_work([Work(name="leaning_middle", fn=die, cost=2.0), Work(name="here", fn=timed_nap, args=(0.3,), cost=1.0),
+                  Work(name="long", fn=timed_nap, args=(30.0,), cost=0.5)], workers=2, here=True)
+    assert time.monotonic() - start < 10.0
+    assert multiprocessing.active_children() == []
+
+
+@pytest.mark.parametrize("action", ["always", "default"])
+def test_here_reissues_warnings_once_each_as_in_the_loop(action: str) -> None:
+    work = [Work(name=t, fn=warn_twice_and_return, args=(t,)) for t in ("a", "b", "c", "d")]
+    seen = {}
+    for here in (False, True):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter(action)
+            assert run_work(work, workers=1 if not here else 2, here=here) == ["a", "b", "c", "d"]
+        seen[here] = sorted((str(w.message), w.category.__name__, w.lineno) for w in caught)
+    assert seen[True] == seen[False]
