@@ -220,7 +220,7 @@ def _receive_reply(conn: Connection) -> Any:
         for n in sizes:
             buffer = np.empty(n, dtype=np.uint8)
             if sock is not None:
-                view, got = memoryview(buffer), 0
+                view, got = buffer.data, 0
                 while got < n:  # MSG_WAITALL: the whole buffer unless a signal cuts it short
                     chunk = sock.recv_into(view[got:], n - got, socket.MSG_WAITALL)
                     if chunk == 0:
@@ -354,14 +354,9 @@ class WorkerPool:
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
             for w in busy:
                 if w.conn in ready or w.conn.poll():
-                    index, ok, payload, recorded = self._receive(w, work)
+                    reply = self._receive(w, work)
                     w.running = None
-                    _reissue(recorded)
-                    if not ok:
-                        _raise_from_worker(payload, work[index].name)
-                    results[index] = payload
-                    if on_done is not None:
-                        on_done(work[index].name)
+                    _take_result(reply, work, results, on_done)
                     self._hand_out(w, work, order)
                 elif w.process.sentinel in ready:
                     self._died(w, work)
@@ -431,13 +426,7 @@ class WorkerPool:
                     self._died(w, work)
                 if kind == "error":
                     raise reply
-                index, ok, payload, recorded = reply
-                _reissue(recorded)
-                if not ok:
-                    _raise_from_worker(payload, work[index].name)
-                results[index] = payload
-                if on_done is not None:
-                    on_done(work[index].name)
+                _take_result(reply, work, results, on_done)
                 if block:
                     return
 
@@ -479,6 +468,19 @@ class WorkerPool:
         w.process.join(_EXIT_GRACE_S)
         raise WorkerDied(f"the worker process (pid {w.process.pid}) running '{name}' {_death_cause(w.process.exitcode)} "
                          "before it finished; the run stopped and wrote nothing")
+
+
+def _take_result(reply: tuple[int, bool, Any, Any], work: Sequence[Work[Any]], results: dict[int, Any],
+                 on_done: Callable[[str], object] | None) -> None:
+    """A worker's reply, here: its warnings re-issued, its failure raised, its result kept and
+    reported (``on_done``)."""
+    index, ok, payload, recorded = reply
+    _reissue(recorded)
+    if not ok:
+        _raise_from_worker(payload, work[index].name)
+    results[index] = payload
+    if on_done is not None:
+        on_done(work[index].name)
 
 
 def _raise_from_worker(payload: tuple[BaseException, str], name: str) -> NoReturn:
