@@ -50,7 +50,7 @@ import bisect
 import dataclasses
 import time as _time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -123,14 +123,21 @@ def static_responses(states: list[StructureState], Kr: FloatArray | None = None)
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
-def natural_modes(states: list[StructureState], Kr: FloatArray | None = None) -> list[tuple[FloatArray, FloatArray]]:
+def mass_factor_inverses(states: list[StructureState]) -> FloatArray:
+    """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``."""
+    T = np.stack([s.T for s in states])
+    return np.asarray(np.linalg.inv(_cholesky(_reduce(T, np.stack([s.M for s in states])), states)))
+
+
+def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Linv: FloatArray | None = None
+                  ) -> list[tuple[FloatArray, FloatArray]]:
     """Natural angular frequencies (rad/s) and mass-normalised modes (in the full coordinates) of
     every state: batched Cholesky of ``T^T M T`` and the standard symmetric eigenproblem of
-    ``L^-1 (T^T K T) L^-T`` (``Kr``: the states' `reduced_stiffness`, if known)."""
+    ``L^-1 (T^T K T) L^-T`` (``Kr``: the states' `reduced_stiffness`, ``Linv`` their
+    `mass_factor_inverses`, if known)."""
     T = np.stack([s.T for s in states])
-    Mr = _reduce(T, np.stack([s.M for s in states]))
     Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
-    Linv = np.linalg.inv(_cholesky(Mr, states))
+    Linv = mass_factor_inverses(states) if Linv is None else Linv
     A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
     lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
     if np.any(lam[:, 0] <= 0):
@@ -244,14 +251,15 @@ def prepared_states(
     return stack.as_list()
 
 
-def _reduced_stiffness_of(entries: list[dict[str, Any]]) -> FloatArray:
-    """`reduced_stiffness` of prepared instants (`_run`'s cache entries), taken where an entry
-    keeps it (``"Kr"``), computed for the others."""
-    need = [e["state"] for e in entries if "Kr" not in e]
-    if len(need) == len(entries):
-        return reduced_stiffness(need)
-    fresh = iter(reduced_stiffness(need)) if need else iter(())
-    return np.stack([e["Kr"] if "Kr" in e else next(fresh) for e in entries])
+def _kept_or_computed(kept: list[FloatArray | None], states: list[StructureState],
+                      compute: Callable[[list[StructureState]], FloatArray]) -> FloatArray:
+    """``compute(states)`` stacked, taking each instant's ``kept`` value where there is one (each
+    instant's value is its own, whatever the batch: the same bits either way)."""
+    need = [st for st, k in zip(states, kept) if k is None]
+    if len(need) == len(states):
+        return compute(need)
+    fresh = iter(compute(need)) if need else iter(())
+    return np.stack([k if k is not None else next(fresh) for k in kept])
 
 
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
@@ -506,8 +514,9 @@ def _run(
     known = cache["instants"].setdefault(instants_key, {})
     todo_t = np.array([t for t in every_t if float(t) not in known])
     with single_blas_thread(structure.n_dof <= 1000):
+        twin = _geometric_twin(cache["instants"], instants_key)
         if len(todo_t):
-            _prepare_instants(structure, rigid, todo_t, known, _geometric_twin(cache["instants"], instants_key), frame=frame,
+            _prepare_instants(structure, rigid, todo_t, known, twin, frame=frame,
                               geometric=geometric, centrifugal=centrifugal, cylinder_damping=dashpots if dashpots_on else None)
 
         def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
@@ -515,14 +524,21 @@ def _run(
             if missing:
                 sts = [known[t]["state"] for t in missing]
                 # T^T K T once per instant: the static responses leave it for the modes
-                Kr = _reduced_stiffness_of([known[t] for t in missing])
-                values = list(zip(*static_responses(sts, Kr))) if what == "static" else natural_modes(sts, Kr)
-                for t, v, kr in zip(missing, values, Kr):
+                Kr = _kept_or_computed([known[t].get("Kr") for t in missing], sts, reduced_stiffness)
+                if what == "static":
+                    values: list[Any] = list(zip(*static_responses(sts, Kr)))
+                else:
+                    # the seed's structure has the geometric one's M and T: its mass factors too
+                    Linv = _kept_or_computed([twin.get(t, {}).get("Linv") for t in missing], sts, mass_factor_inverses)
+                    values = natural_modes(sts, Kr, Linv)
+                for i, (t, v) in enumerate(zip(missing, values)):
                     known[t][what] = v
                     if what == "static" and "modes" not in known[t]:
-                        known[t]["Kr"] = kr
+                        known[t]["Kr"] = Kr[i]
                     else:
                         known[t].pop("Kr", None)
+                    if what == "modes" and geometric:
+                        known[t]["Linv"] = Linv[i]
 
         # the static responses are needed at the boundaries (loads, split), the modes where the
         # matrices are held, at both ends of a jump interval, at the boundaries of a damped split
