@@ -91,3 +91,23 @@ def test_centrifugal_softening_stacked_is_the_per_state_loop(forging) -> None:
     assert np.max(np.abs(old)) > 0
     np.testing.assert_array_equal(centrifugal_softening_along(s, states, rigid.qd[rows]), old)
     np.testing.assert_array_equal(centrifugal_softening_along(s, np.stack([st.M for st in states]), rigid.qd[rows]), old)
+
+
+def test_compiled_turn_of_the_constraint_bases_is_the_elementwise_form(forging) -> None:
+    """`rotate_stack` turns each basis T's rows by the compiled kernel: equal, entry by entry, to
+    the elementwise numpy form it replaced (the same products and sums)."""
+    from flexdyn.ked.corotation import _to_body_axes, triple_angles
+
+    mech, rigid = forging
+    s = build_structure(mech, mech.case("lifting"), "all")
+    rows = np.arange(0, len(rigid.time), 13)
+    T = s.stacked_states(rigid.q[rows], rigid.qd[rows], rigid.qdd[rows], rigid.time[rows]).T
+    ang = triple_angles(s, rigid.q[rows])
+    c, sn = np.cos(ang), np.sin(ang)
+    Tb = T.reshape(T.shape[0], -1, 3, T.shape[2])
+    old = Tb.copy()  # the numpy form it replaced
+    old[:, :, 0] = c[:, :, None] * Tb[:, :, 0] + sn[:, :, None] * Tb[:, :, 1]
+    old[:, :, 1] = -sn[:, :, None] * Tb[:, :, 0] + c[:, :, None] * Tb[:, :, 1]
+    turned = _to_body_axes(T, c, sn)
+    np.testing.assert_array_equal(turned, old.reshape(T.shape))
+    assert not np.array_equal(turned, T)

@@ -61,24 +61,28 @@ def rotate_triples(v: FloatArray, angles: FloatArray, *, inverse: bool = False) 
     return out.reshape(v.shape)
 
 
-def _to_body_axes(A: FloatArray, c: FloatArray, s: FloatArray, axis: int) -> FloatArray:
-    """``R^T`` applied along ``axis`` (1 or 2) of the stack ``A`` (n_s, n, ...): each DOF triple's
-    ``(u, v)`` turned by minus its body's angle (``c``, ``s`` (n_s, n_tr)); elementwise."""
-    shape = A.shape
-    if axis == 1:
-        Ab = A.reshape(shape[0], -1, 3, *shape[2:])
-        cb = c.reshape(c.shape + (1,) * (len(shape) - 2))
-        sb = s.reshape(cb.shape)
-        out = Ab.copy()
-        out[:, :, 0] = cb * Ab[:, :, 0] + sb * Ab[:, :, 1]
-        out[:, :, 1] = -sb * Ab[:, :, 0] + cb * Ab[:, :, 1]
-    else:
-        Ab = A.reshape(shape[0], shape[1], -1, 3)
-        cb, sb = c[:, None, :], s[:, None, :]
-        out = Ab.copy()
-        out[..., 0] = cb * Ab[..., 0] + sb * Ab[..., 1]
-        out[..., 1] = -sb * Ab[..., 0] + cb * Ab[..., 1]
-    return out.reshape(shape)
+@numba.njit(cache=True, nogil=True)
+def _rows_to_body_axes(A: FloatArray, c: FloatArray, s: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
+    """``out[k] = R_k^T A[k]`` for a stack (n_s, n, m): each DOF triple's rows ``(u, v)`` turned
+    by minus its body's angle (``c``, ``s`` (n_s, n_tr)); the products and sums of the
+    elementwise numpy form, in one pass without copies."""
+    n_s, n, m = A.shape
+    for k in range(n_s):
+        for I in range(n // 3):
+            ci, si = c[k, I], s[k, I]
+            r0 = 3 * I
+            for j in range(m):
+                x0, x1 = A[k, r0, j], A[k, r0 + 1, j]
+                out[k, r0, j] = ci * x0 + si * x1
+                out[k, r0 + 1, j] = -si * x0 + ci * x1
+                out[k, r0 + 2, j] = A[k, r0 + 2, j]
+
+
+def _to_body_axes(A: FloatArray, c: FloatArray, s: FloatArray) -> FloatArray:
+    """``R^T A`` of a stack (n_s, n, m) (`_rows_to_body_axes`)."""
+    out = np.empty_like(A)
+    _rows_to_body_axes(np.ascontiguousarray(A, dtype=np.float64), np.ascontiguousarray(c), np.ascontiguousarray(s), out)
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
@@ -152,7 +156,7 @@ def rotate_stack(structure: InstantaneousStructure, stack: StackedStates, q: Flo
         return rotate_triples(v, ang, inverse=True)
 
     return StackedStates(
-        M=_turned(stack.M, c, s), K=_turned(stack.K, c, s), T=_to_body_axes(stack.T, c, s, 1),
+        M=_turned(stack.M, c, s), K=_turned(stack.K, c, s), T=_to_body_axes(stack.T, c, s),
         P=back(stack.P), P_gravity=back(stack.P_gravity), P_external=back(stack.P_external),
         cylinder_stiffness=stack.cylinder_stiffness, labels=stack.labels, C=None if stack.C is None else _turned(stack.C, c, s),
     )

@@ -32,6 +32,7 @@ mass is usually the slider point).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -173,8 +174,25 @@ def centrifugal_softening_along(structure: InstantaneousStructure, states: list[
     s = structure
     owner = triple_bodies(s)
     omega = qd[:, 3 * owner + 2]  # (n_s, n_triples)
-    w = np.repeat(omega, 3, axis=1)  # per DOF
-    Mt = np.stack([st.M for st in states]) if isinstance(states, list) else np.array(states, dtype=float)
-    Mt[:, s.rigid_dof + 2, s.rigid_dof + 2] -= s.rigid_inertia
+    w = np.ascontiguousarray(np.repeat(omega, 3, axis=1), dtype=np.float64)  # per DOF
+    M = np.stack([st.M for st in states]) if isinstance(states, list) else np.ascontiguousarray(states, dtype=np.float64)
+    out = np.empty_like(M)
     # the mass is block-diagonal per body, so D M D = Omega_b^2 M_b
-    return np.asarray(-(w[:, :, None] * Mt * w[:, None, :]))
+    _softening(M, w, np.ascontiguousarray(s.rigid_dof + 2, dtype=np.int64), np.ascontiguousarray(s.rigid_inertia, dtype=np.float64), out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _softening(M: FloatArray, w: FloatArray, rot: NDArray[np.int64], inertia: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
+    """``out[k] = -(D_k M_t D_k)``, ``M_t = M[k]`` less the rigid bodies' ``J`` on their rotation
+    DOFs ``rot``, ``D_k = diag(w[k])``: the products of the broadcast numpy form
+    ``-((w_i M_ij) w_j)``, in one pass without the copy of M."""
+    n_s, n = M.shape[0], M.shape[1]
+    for k in range(n_s):
+        for i in range(n):
+            wi = w[k, i]
+            for j in range(n):
+                out[k, i, j] = -(wi * M[k, i, j] * w[k, j])
+        for b in range(len(rot)):
+            d = rot[b]
+            out[k, d, d] = -(w[k, d] * (M[k, d, d] - inertia[b]) * w[k, d])
