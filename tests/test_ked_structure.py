@@ -346,8 +346,12 @@ def test_elementwise_rotations_equal_the_block_diagonal_products() -> None:
         R[:, 3 * i + 2, 3 * i + 2] = 1.0
     Rt = np.transpose(R, (0, 2, 1))
     tol = 1e-14 * n  # round-off of a few products of unit-size numbers
-    assert np.abs(_to_body_axes(_to_body_axes(A, c, s, 1), c, s, 2) - Rt @ A @ R).max() <= tol
-    assert np.abs(_to_body_axes(T, c, s, 1) - Rt @ T).max() <= tol
+    def tr(X):
+        return np.transpose(X, (0, 2, 1))
+
+    # R^T A R = (R^T (R^T A)^T)^T: the rows' turn twice
+    assert np.abs(tr(_to_body_axes(tr(_to_body_axes(A, c, s)), c, s)) - Rt @ A @ R).max() <= tol
+    assert np.abs(_to_body_axes(T, c, s) - Rt @ T).max() <= tol
     assert np.abs(rotate_triples(v, ang) - np.einsum("sij,sj->si", R, v)).max() <= tol
     assert np.abs(rotate_triples(v, ang, inverse=True) - np.einsum("sij,sj->si", Rt, v)).max() <= tol
 
