@@ -123,12 +123,12 @@ class CaseSpec:
     case: LoadCase
 
 
-#: wall time of each case (rigid + every KED variant) and of the second opinion, s: the order in
-#: which the pool starts them, longest first (benchmarks/forging_study.py, pieces run one after
-#: the other, median of 3; main at 4c26017, the self-check covering the dynamic deviation,
-#: 10:18-10:20 UTC, load ~1.3). Only the order matters; a piece not listed goes by its duration.
-EXPECTED_COST_S = {"lifting_tau20": 2.19, "lifting_tau50": 3.19, "lifting_tau100": 3.13, "lifting_tau200": 3.29,
-                   "leaning_lowest": 2.08, "leaning_middle": 1.89, "leaning_highest": 2.18, "second_opinion": 0.57}
+#: cost of each case (rigid + every KED variant) and of the second opinion, s: the order in which
+#: the pool starts them, longest first (the pieces one after the other in one process, CPU time,
+#: median of 3; main at afb0f0e: the compiled segment loop and the batched outputs, 11:55 UTC,
+#: load ~1.6-2.4). Only the order matters; a piece not listed goes by its duration.
+EXPECTED_COST_S = {"lifting_tau20": 1.47, "lifting_tau50": 2.16, "lifting_tau100": 1.75, "lifting_tau200": 1.58,
+                   "leaning_lowest": 1.18, "leaning_middle": 1.12, "leaning_highest": 1.27, "second_opinion": 0.63}
 
 
 def _resolution(quick: bool) -> tuple[int, float]:
