@@ -111,16 +111,3 @@ def test_compiled_turn_of_the_constraint_bases_is_the_elementwise_form(forging) 
     turned = _to_body_axes(T, c, sn)
     np.testing.assert_array_equal(turned, old.reshape(T.shape))
     assert not np.array_equal(turned, T)
-
-
-def test_compiled_symmetrisation_is_the_numpy_form() -> None:
-    """`symmetrized` (the reductions, the assembly, the geometric stiffness) equals
-    ``0.5 * (A + A^T)`` entry by entry, on matrices far from symmetric and of mixed scales."""
-    from flexdyn.ked.linalg import symmetrized
-
-    rng = np.random.default_rng(3)
-    A = rng.standard_normal((5, 17, 17)) * np.logspace(-6, 6, 17)[None, :, None]
-    out = symmetrized(A)
-    np.testing.assert_array_equal(out, 0.5 * (A + np.transpose(A, (0, 2, 1))))
-    np.testing.assert_array_equal(symmetrized(np.transpose(A, (0, 2, 1))), out)  # strided input
-    assert not np.array_equal(out, A)

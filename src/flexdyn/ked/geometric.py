@@ -38,7 +38,6 @@ from numpy.typing import NDArray
 
 from flexdyn.fem.frame2d import geometric_stiffness, transformation
 from flexdyn.ked.corotation import triple_bodies
-from flexdyn.ked.linalg import symmetrized
 from flexdyn.ked.section_forces import element_section_forces
 from flexdyn.ked.structure import InstantaneousStructure, StructureState
 from flexdyn.rigid.simulate import RigidMotion
@@ -164,7 +163,7 @@ def geometric_stiffness_along(
     if len(s.force_att):
         scale = np.ones((ns, len(s.force_att))) if force_scales is None else np.asarray(force_scales).reshape(ns, -1)
         _offset_terms(s, K, G, s.force_att, s.force_vec[None] * scale[:, :, None])
-    return symmetrized(K)
+    return np.asarray(0.5 * (K + np.transpose(K, (0, 2, 1))))
 
 
 def centrifugal_softening_along(structure: InstantaneousStructure, states: list[StructureState] | FloatArray,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numba
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
@@ -21,7 +20,7 @@ DENSE_LIMIT = 2000
 #: eigenvalues omega^2 above -NEG_TOL * max(omega^2) count as round-off of a zero mode
 NEG_TOL = 1e-10
 
-__all__ = ["modes", "factorize", "static_solver", "dense", "symmetrized", "DENSE_LIMIT"]
+__all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT"]
 
 
 def dense(A: Matrix) -> FloatArray:
@@ -95,22 +94,3 @@ def static_solver(mats: SegmentMatrices, *, where: str = "") -> Callable[[FloatA
     assert T is not None
     solve = factorize(Kr, name="reduced stiffness T^T K T", where=where)
     return lambda P: T @ solve(T.T @ P)
-
-
-def symmetrized(A: FloatArray) -> FloatArray:
-    """``(A + A^T) / 2`` of a stack of square matrices (n_s, n, n), compiled: the numpy form's
-    ``0.5 * (a_ij + a_ji)`` entry by entry, bit for bit, without the strided temporary."""
-    out = np.empty(A.shape)
-    _symmetrize(np.ascontiguousarray(A, dtype=np.float64), out)
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _symmetrize(A: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
-    n_s, n = A.shape[0], A.shape[1]
-    for k in range(n_s):
-        for i in range(n):
-            for j in range(i, n):
-                m = 0.5 * (A[k, i, j] + A[k, j, i])
-                out[k, i, j] = m
-                out[k, j, i] = m

@@ -66,7 +66,6 @@ from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
-from flexdyn.ked.linalg import symmetrized
 from flexdyn.ked.options import KedOptions
 from flexdyn.ked.point_frames import AttachmentFrames, attachment_frames
 from flexdyn.ked.reactions import constraint_forces, split_reactions
@@ -90,7 +89,7 @@ __all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactio
 def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
     """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
     Ar = np.transpose(T, (0, 2, 1)) @ A @ T
-    return symmetrized(Ar)
+    return np.asarray(0.5 * (Ar + np.transpose(Ar, (0, 2, 1))))
 
 
 def reduced_stiffness(states: list[StructureState]) -> FloatArray:
@@ -140,7 +139,7 @@ def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Li
     Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
     Linv = mass_factor_inverses(states) if Linv is None else Linv
     A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
-    lam, V = np.linalg.eigh(symmetrized(A))
+    lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
     if np.any(lam[:, 0] <= 0):
         bad = states[int(np.argmax(lam[:, 0] <= 0))].label
         raise SolverError(f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode")

@@ -51,7 +51,6 @@ from flexdyn.fem.frame2d import element_matrices, shear_parameter
 from flexdyn.ked.attachments import Attachments, attachment_geometry, axial_rows, positions_along
 from flexdyn.ked.constraints import block_index, constraint_rows, null_space_stack, scatter_add
 from flexdyn.ked.flexible import FLEXIBLE_CHOICES, resolve_flexible
-from flexdyn.ked.linalg import symmetrized
 from flexdyn.model.mechanism import BeamMember, Cylinder, LoadCase, Mechanism
 from flexdyn.model.sections import Section
 
@@ -400,8 +399,8 @@ class InstantaneousStructure:
 
 
 def _symmetric(A: FloatArray) -> FloatArray:
-    """``(A + A^T) / 2`` of a stack (n_s, n, n) (`flexdyn.ked.linalg.symmetrized`)."""
-    return symmetrized(A)
+    """``(A + A^T) / 2`` of a stack (n_s, n, n)."""
+    return np.asarray(0.5 * (A + np.transpose(A, (0, 2, 1))))
 
 
 def _turned_blocks(A0: FloatArray, theta: FloatArray) -> FloatArray:
