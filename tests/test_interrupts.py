@@ -130,12 +130,11 @@ def test_signal_stops_the_parallel_study_and_its_workers(tmp_path, group, signum
                                preexec_fn=_default_sigint, start_new_session=True)
     try:
         end = time.monotonic() + 120.0
-        # two workers: the study's own process and one started (`WorkerPool(here=True)`)
         workers: set[int] = set()
-        while not workers and time.monotonic() < end and process.poll() is None:
+        while len(workers) < 2 and time.monotonic() < end and process.poll() is None:
             workers = _children(process.pid)
             time.sleep(0.01)
-        assert len(workers) == 1, f"the study did not start its 1 worker process (exit {process.poll()})"
+        assert len(workers) == 2, f"the study did not start 2 workers (exit {process.poll()})"
         time.sleep(0.5)  # into their work
         sent = time.monotonic()
         os.killpg(process.pid, signum) if group else process.send_signal(signum)

@@ -595,9 +595,9 @@ def _run(
 
     n = structure.n_dof
     z = np.zeros((n_t, n))
-    zdot = np.zeros_like(z)
-    zddot = np.zeros_like(z)
-    z_static = np.zeros_like(z)
+    zdot = np.zeros((n_t, n))  # fresh zero pages (zeros_like would write every entry once more)
+    zddot = np.zeros((n_t, n))
+    z_static = np.zeros((n_t, n))
     omegas: list[FloatArray] = []
     steps = eig = fac = 0
     if state_file is not None:  # a given elastic state (flexdyn.ked.given_state)

@@ -185,9 +185,7 @@ def study_work(mechanism: Mechanism, *, quick: bool, second_opinion: bool) -> li
 
 
 def _run_study_work(work: list[Work[Any]], *, workers: int | None, progress: bool) -> list[Any]:
-    # this process is one of the workers (its pieces' results need not cross a pipe, and one
-    # process start is saved); the workers start before the bar's thread
-    with worker_pool(workers, len(work), here=True) as pool:
+    with worker_pool(workers, len(work)) as pool:  # the workers start before the bar's thread
         with progress_bar(len(work), "forging study", unit="run", enabled=progress) as advance:
             return pool.run(work, on_done=lambda _name: advance())
 

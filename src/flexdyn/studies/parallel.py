@@ -23,11 +23,8 @@ from __future__ import annotations
 import multiprocessing
 import os
 import pickle
-import queue
 import signal
-import socket
 import sys
-import threading
 import traceback
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -48,8 +45,6 @@ __all__ = ["Work", "WorkerDied", "WorkerPool", "run_work", "usable_cores", "work
 
 #: seconds a worker gets to exit after SIGTERM before it is killed
 _EXIT_GRACE_S = 1.0
-#: how often the parent's receiving thread looks whether the run has ended, s
-_POLL_S = 0.05
 
 
 class WorkerDied(FlexdynError):
@@ -175,65 +170,25 @@ def _worker_loop(conn: Connection, parent_pid: int) -> None:
 # pipe into a message, out of the message into the array).
 
 
-# The buffers go through the connection's socket itself where it is one (a duplex Pipe on POSIX):
-# one C call each way that holds no Python lock while it waits (the Connection's own framing
-# reads in 64 KB pieces, each of which needs the receiving thread to take the lock back from a
-# busy main thread, `WorkerPool(here=True)`); the head goes framed before them, in order.
-
-
-def _raw_socket(conn: Connection) -> socket.socket | None:
-    if sys.platform == "win32":
-        return None
-    try:
-        sock = socket.socket(fileno=os.dup(conn.fileno()))
-    except OSError:
-        return None
-    if sock.family != socket.AF_UNIX or sock.type != socket.SOCK_STREAM:
-        sock.close()
-        return None
-    sock.setblocking(True)
-    return sock
-
-
 def _send_reply(conn: Connection, reply: tuple[Any, ...]) -> None:
     buffers: list[pickle.PickleBuffer] = []
     head = pickle.dumps(reply, protocol=5, buffer_callback=buffers.append)
     raw = [b.raw() for b in buffers]
-    sock = _raw_socket(conn)
-    conn.send((head, [m.nbytes for m in raw], sock is not None))
-    if sock is None:
-        for m in raw:
-            conn.send_bytes(m)
-        return
-    with sock:
-        for m in raw:
-            sock.sendall(m)
+    conn.send((head, [m.nbytes for m in raw]))
+    for m in raw:
+        conn.send_bytes(m)
 
 
 def _receive_reply(conn: Connection) -> Any:
-    head, sizes, raw = conn.recv()
-    sock = _raw_socket(conn) if raw else None
-    if raw and sock is None:
-        raise OSError("a worker's result came through a socket this process cannot read")
+    head, sizes = conn.recv()
     buffers = []
-    try:
-        for n in sizes:
-            buffer = np.empty(n, dtype=np.uint8)
-            if sock is not None:
-                view, got = buffer.data, 0
-                while got < n:  # MSG_WAITALL: the whole buffer unless a signal cuts it short
-                    chunk = sock.recv_into(view[got:], n - got, socket.MSG_WAITALL)
-                    if chunk == 0:
-                        raise EOFError("the worker's connection closed inside a result")
-                    got += chunk
-            elif n:
-                conn.recv_bytes_into(buffer)
-            else:
-                conn.recv_bytes()
-            buffers.append(buffer)
-    finally:
-        if sock is not None:
-            sock.close()
+    for n in sizes:
+        buffer = np.empty(n, dtype=np.uint8)
+        if n:
+            conn.recv_bytes_into(buffer)
+        else:
+            conn.recv_bytes()
+        buffers.append(buffer)
     return pickle.loads(head, buffers=buffers)
 
 
@@ -279,18 +234,13 @@ class WorkerPool:
 
     Start the pool before any thread of your own (a progress bar's monitor, say): a forked
     process keeps only the thread that forked it. ``workers`` = 1 starts nothing and runs the
-    work in this process. ``here``: this process is one of the ``workers`` (it runs pieces
-    between receiving the others' results, on a thread of its own); ``workers - 1`` processes
-    are started. Its pieces' results do not cross a pipe and one process start is saved; a piece
-    that kills its process (``os._exit``, a signal) then may kill this one.
+    work in this process.
     """
 
     workers: int
-    here: bool = False
     _pool: list[_Worker] = field(default_factory=list)
 
     def __enter__(self) -> WorkerPool:
-        started = self.workers - 1 if self.here else self.workers
         if self.workers > 1:
             ctx: Any = multiprocessing.get_context(_start_method())
             with warnings.catch_warnings():
@@ -298,7 +248,7 @@ class WorkerPool:
                 # pool, which re-initialises in the child (pthread_atfork)
                 warnings.filterwarnings("ignore", message=".*use of fork\\(\\) may lead to deadlocks", category=DeprecationWarning)
                 try:
-                    for _ in range(started):
+                    for _ in range(self.workers):
                         ours, theirs = ctx.Pipe()
                         with signals_held():  # the worker sets its dispositions before it takes one
                             process = ctx.Process(target=_worker_loop, args=(theirs, os.getpid()), daemon=True,
@@ -344,8 +294,6 @@ class WorkerPool:
         if not self._pool:
             return _run_here(work, on_done)
         order = sorted(range(len(work)), key=lambda i: -work[i].cost)  # stable: ties keep their order
-        if self.here:
-            return self._run_with_here(work, order, on_done)
         results: dict[int, T] = {}
         for w in self._pool:
             self._hand_out(w, work, order)
@@ -354,96 +302,17 @@ class WorkerPool:
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
             for w in busy:
                 if w.conn in ready or w.conn.poll():
-                    reply = self._receive(w, work)
+                    index, ok, payload, recorded = self._receive(w, work)
                     w.running = None
-                    _take_result(reply, work, results, on_done)
+                    _reissue(recorded)
+                    if not ok:
+                        _raise_from_worker(payload, work[index].name)
+                    results[index] = payload
+                    if on_done is not None:
+                        on_done(work[index].name)
                     self._hand_out(w, work, order)
                 elif w.process.sentinel in ready:
                     self._died(w, work)
-        return [results[i] for i in range(len(work))]
-
-    def _run_with_here(self, work: Sequence[Work[T]], order: list[int], on_done: Callable[[str], object] | None) -> list[T]:
-        """`run` with this process as one of the workers: the main thread takes the next piece
-        whenever it is free, a receiving thread takes the workers' results as they come (a
-        worker waits for nobody) and hands each worker its next piece; the main thread then
-        re-issues their warnings, reports them and raises their failures, between its pieces."""
-        lock = threading.Lock()
-        events: queue.Queue[tuple[_Worker, str, Any]] = queue.Queue()
-        stop = threading.Event()
-
-        def take() -> int | None:
-            with lock:
-                return order.pop(0) if order else None
-
-        def hand_out(w: _Worker) -> None:
-            index = take()
-            if index is not None:
-                w.conn.send((index, work[index].fn, work[index].args))
-                w.running = index
-
-        def receive() -> None:  # the receiving thread: only pipes, no warnings, no callbacks
-            try:
-                while not stop.is_set():
-                    busy = [w for w in self._pool if w.running is not None]
-                    if not busy:
-                        return
-                    ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=_POLL_S)
-                    for w in busy:
-                        if w.conn in ready or w.conn.poll():
-                            try:
-                                reply = _receive_reply(w.conn)
-                            except (EOFError, OSError):
-                                events.put((w, "died", None))
-                                return
-                            events.put((w, "reply", reply))
-                            if not reply[1]:
-                                return  # a failure: nothing more is handed out
-                            w.running = None
-                            hand_out(w)
-                        elif w.process.sentinel in ready:
-                            events.put((w, "died", None))
-                            return
-            except BaseException as exc:  # noqa: BLE001 - raised in the main thread instead
-                if not stop.is_set():
-                    events.put((self._pool[0], "error", exc))
-
-        for w in self._pool:
-            hand_out(w)
-        results: dict[int, T] = {}
-
-        def settle(block: bool) -> None:
-            """Take the receiving thread's news: all there is, or (``block``) the next one."""
-            while True:
-                try:
-                    w, kind, reply = events.get(timeout=_POLL_S) if block else events.get_nowait()
-                except queue.Empty:
-                    if block and not receiver.is_alive() and events.empty():
-                        raise RuntimeError("the pool's receiving thread ended before every result came back") from None
-                    if block:
-                        continue
-                    return
-                if kind == "died":
-                    self._died(w, work)
-                if kind == "error":
-                    raise reply
-                _take_result(reply, work, results, on_done)
-                if block:
-                    return
-
-        receiver = threading.Thread(target=receive, name="flexdyn-results", daemon=True)
-        receiver.start()
-        try:
-            with single_blas_thread():  # as in the workers: the same numbers either way
-                while (index := take()) is not None:
-                    results[index] = work[index].fn(*work[index].args)
-                    if on_done is not None:
-                        on_done(work[index].name)
-                    settle(block=False)
-            while len(results) < len(work):
-                settle(block=True)
-        finally:
-            stop.set()
-            receiver.join(_EXIT_GRACE_S)  # it may be inside a result; the pool's close ends it
         return [results[i] for i in range(len(work))]
 
     @staticmethod
@@ -470,19 +339,6 @@ class WorkerPool:
                          "before it finished; the run stopped and wrote nothing")
 
 
-def _take_result(reply: tuple[int, bool, Any, Any], work: Sequence[Work[Any]], results: dict[int, Any],
-                 on_done: Callable[[str], object] | None) -> None:
-    """A worker's reply, here: its warnings re-issued, its failure raised, its result kept and
-    reported (``on_done``)."""
-    index, ok, payload, recorded = reply
-    _reissue(recorded)
-    if not ok:
-        _raise_from_worker(payload, work[index].name)
-    results[index] = payload
-    if on_done is not None:
-        on_done(work[index].name)
-
-
 def _raise_from_worker(payload: tuple[BaseException, str], name: str) -> NoReturn:
     exc, text = payload
     exc.add_note(f"raised in a worker process while running '{name}'; its traceback:\n{text}")
@@ -500,17 +356,16 @@ def _run_here(work: Sequence[Work[T]], on_done: Callable[[str], object] | None) 
 
 
 @contextmanager
-def worker_pool(workers: int | None, n_work: int, *, here: bool = False) -> Iterator[WorkerPool]:
+def worker_pool(workers: int | None, n_work: int) -> Iterator[WorkerPool]:
     """A started `WorkerPool` of ``workers`` processes (``None``: one per usable core, at most one
     per piece; in a daemonic process, such as a worker of this pool or of dask, always 1: those
-    may not start processes of their own); ``here``: this process is one of them (`WorkerPool`)."""
-    with WorkerPool(_resolve_workers(workers, n_work), here=here) as pool:
+    may not start processes of their own)."""
+    with WorkerPool(_resolve_workers(workers, n_work)) as pool:
         yield pool
 
 
 def run_work(work: Sequence[Work[T]], *, workers: int | None = None,
-             on_done: Callable[[str], object] | None = None, here: bool = False) -> list[T]:
-    """Run the pieces of ``work`` on ``workers`` processes (``here``: this one among them) and
-    return their results in order."""
-    with worker_pool(workers, len(work), here=here) as pool:
+             on_done: Callable[[str], object] | None = None) -> list[T]:
+    """Run the pieces of ``work`` on ``workers`` processes and return their results in order."""
+    with worker_pool(workers, len(work)) as pool:
         return pool.run(work, on_done=on_done)
