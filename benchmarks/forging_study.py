@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from flexdyn.allocator import keep_freed_memory
 from flexdyn.studies import forging
 from flexdyn.studies.parallel import usable_cores
 
@@ -76,6 +77,7 @@ def main() -> None:
     parser.add_argument("--workers", default=f"1,{usable_cores()}", help="comma-separated worker counts")
     parser.add_argument("--whole", action="store_true", help="also time the whole study (figures, tables, report)")
     args = parser.parse_args()
+    keep_freed_memory()  # as `flexdyn study forging` does (its workers too): flexdyn.allocator
     settings = [int(w) for w in args.workers.split(",")]
     print(f"forging study, {args.repeats} repeats, settings interleaved; {usable_cores()} usable cores; "
           f"load before {_load()}")

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from flexdyn import __version__
+from flexdyn.allocator import keep_freed_memory
 from flexdyn.errors import FlexdynError, TerminationRequested
 from flexdyn.io import check_output_dir, remove_partial_outputs
 
@@ -67,6 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handle_term = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if handle_term else None
     command = "flexdyn"
+    keep_freed_memory()  # this process is ours: keep freed arrays for reuse (flexdyn.allocator)
     try:
         args = build_parser().parse_args(argv)
         command = f"flexdyn {args.command}"

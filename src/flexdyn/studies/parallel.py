@@ -35,6 +35,7 @@ from typing import Any, Generic, NoReturn, TypeVar
 
 import numpy as np
 
+from flexdyn.allocator import keep_freed_memory
 from flexdyn.errors import FlexdynError
 from flexdyn.io import signals_held
 from flexdyn.ked.threads import single_blas_thread
@@ -142,6 +143,7 @@ def _worker_loop(conn: Connection, parent_pid: int) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate at once, whatever handler was inherited
     _die_with_parent(parent_pid)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    keep_freed_memory()  # a worker's pieces allocate the same large arrays again and again
     with single_blas_thread():
         while True:
             try:
