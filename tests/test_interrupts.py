@@ -101,7 +101,10 @@ def test_results_follow_the_umask(tmp_path) -> None:
 def _children(pid: int) -> set[int]:
     found: set[int] = set()
     for task in Path(f"/proc/{pid}/task").iterdir():
-        found |= {int(c) for c in (task / "children").read_text().split()}
+        try:
+            found |= {int(c) for c in (task / "children").read_text().split()}
+        except FileNotFoundError:  # a thread (a progress bar's monitor, say) ended since the listing
+            continue
     return found
 
 
