@@ -87,6 +87,28 @@ def _drift(mphi: FloatArray, phi_old: FloatArray, w: FloatArray, w_old: FloatArr
 
 
 @numba.njit(cache=True, nogil=True)
+def _times(A: FloatArray, x: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
+    """``out = A @ x`` by loops: (n x m) by m, tiny next to a segment's other work, and one
+    compiled form instead of a BLAS binding per operand layout (compile time)."""
+    for i in range(A.shape[0]):
+        total = 0.0
+        for j in range(A.shape[1]):
+            total += A[i, j] * x[j]
+        out[i] = total
+
+
+@numba.njit(cache=True, nogil=True)
+def _times_transposed(A: FloatArray, x: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
+    """``out = A.T @ x`` by loops (see `_times`)."""
+    for j in range(A.shape[1]):
+        out[j] = 0.0
+    for i in range(A.shape[0]):
+        xi = x[i]
+        for j in range(A.shape[1]):
+            out[j] += A[i, j] * xi
+
+
+@numba.njit(cache=True, nogil=True)
 def _energy(w: FloatArray, eta: FloatArray, etadot: FloatArray) -> float:  # pragma: no cover (compiled)
     total = 0.0
     for i in range(w.shape[0]):
@@ -110,8 +132,12 @@ def _corrected(w: FloatArray, zeta: FloatArray, at: FloatArray, dt: float, eta0:
     e1 = np.empty((n1 + 1, m))
     v1 = np.empty((n1 + 1, m))
     a1 = np.empty((n1 + 1, m))
-    _samples(w, zeta, t1, eta0, etadot0, p, r, True, e1, v1, a1)
-    eta[:n1], etadot[:n1], etaddot[:n1] = e1[:n1], v1[:n1], a1[:n1]
+    # the ramp flag as a run-time bool (a literal True would compile _samples a second time)
+    ramp = r.shape[0] == m
+    _samples(w, zeta, t1, eta0, etadot0, p, r, ramp, e1, v1, a1)
+    for k in range(n1):
+        for i in range(m):
+            eta[k, i], etadot[k, i], etaddot[k, i] = e1[k, i], v1[k, i], a1[k, i]
     # the free vibration's complex amplitude a = (eta' - eta_p') + i omega (eta - eta_p)
     a_re = np.empty(m)
     a_im = np.empty(m)
@@ -160,7 +186,7 @@ def _corrected(w: FloatArray, zeta: FloatArray, at: FloatArray, dt: float, eta0:
     t2 = np.empty(n2)
     for k in range(n2):
         t2[k] = at[n1 + k] - half
-    _samples(w, zeta, t2, eta_h, etadot_h, p_half, r, True, eta[n1:], etadot[n1:], etaddot[n1:])
+    _samples(w, zeta, t2, eta_h, etadot_h, p_half, r, ramp, eta[n1:], etadot[n1:], etaddot[n1:])
 
 
 @numba.njit(cache=True, nogil=True)
@@ -185,6 +211,7 @@ def run_segments(omega: FloatArray, phi: FloatArray, mphi: FloatArray, zeta: Flo
     S = omega.shape[0]
     m = omega.shape[1]
     G = np.empty((m, m))
+    p = np.empty(m)
     r = np.zeros(m)
     for k in range(S):
         w = omega[k]
@@ -195,20 +222,20 @@ def run_segments(omega: FloatArray, phi: FloatArray, mphi: FloatArray, zeta: Flo
         e_before[k] = np.nan
         if changed[k]:
             if carry[0] > 0.0:
-                q[:] = phi_prev @ eta
-                v[:] = phi_prev @ etadot
+                _times(phi_prev, eta, q)
+                _times(phi_prev, etadot, v)
                 e_before[k] = _energy(omega_prev, eta, etadot)
                 if corrected and carry[1] > 0.0:
                     use_g = _drift(mphi[k], phi_prev, w, omega_prev, 0.5 * (carry[1] + h), G)
-            eta[:] = mphi[k].T @ q
-            etadot[:] = mphi[k].T @ v
+            _times_transposed(mphi[k], q, eta)
+            _times_transposed(mphi[k], v, etadot)
             phi_prev[:, :] = ph
             omega_prev[:] = w
             carry[0] = 1.0
         e_start[k] = _energy(w, eta, etadot)
-        p = ph.T @ P[k]
+        _times_transposed(ph, P[k], p)
         if ramp:
-            r = ph.T @ dP[k]
+            _times_transposed(ph, dP[k], r)
         lo, hi = bounds[k], bounds[k + 1]
         n_at = hi - lo + 1
         at = np.empty(n_at)
