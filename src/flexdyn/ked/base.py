@@ -52,7 +52,8 @@ class KedResponse:
         Output times, s, shape (n_t,).
     z, zdot, zddot
         Elastic displacement (m, rad), velocity (m/s, rad/s) and acceleration (m/s^2, rad/s^2)
-        at the output times, each (n_t, n_dof).
+        at the output times, each (n_t, n_dof). Where only some DOFs were asked for (``rows``),
+        ``z`` holds those columns (n_t, len(rows)) and ``zdot``, ``zddot`` are empty (n_t, 0).
     segment_times
         Segment boundaries, s, shape (n_seg + 1,).
     omega
@@ -64,6 +65,11 @@ class KedResponse:
         Newmark), ``eigensolves``, ``factorizations``, wall time.
     options
         The solver options used.
+    end
+        The full displacement and velocity (n_dof,) at the last output time: where a following
+        integration starts.
+    rows
+        The DOFs ``z`` holds, or None for all of them.
     """
 
     solver: str
@@ -75,6 +81,8 @@ class KedResponse:
     omega: FloatArray
     stats: SolverStats
     options: dict[str, Any] = field(default_factory=dict)
+    end: tuple[FloatArray, FloatArray] = (np.zeros(0), np.zeros(0))
+    rows: NDArray[np.int64] | None = None
 
     @property
     def frequencies_hz(self) -> FloatArray:
@@ -83,7 +91,7 @@ class KedResponse:
 
     @property
     def n_dof(self) -> int:
-        return int(self.z.shape[1])
+        return int(self.z.shape[1] if self.rows is None else self.end[0].shape[0])
 
 
 def _check_times(times: ArrayLike) -> FloatArray:
@@ -93,6 +101,14 @@ def _check_times(times: ArrayLike) -> FloatArray:
     if not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
         raise ModelError("KED: segment times must be finite and strictly increasing (s)")
     return t
+
+
+def _check_rows(rows: ArrayLike, n: int) -> NDArray[np.int64]:
+    picked = np.asarray(rows)
+    if picked.ndim != 1 or not np.issubdtype(picked.dtype, np.integer) or np.any(picked < 0) or np.any(picked >= n) \
+            or np.any(np.diff(picked) <= 0):
+        raise ModelError(f"KED: rows must be increasing DOF indices in [0, {n}), got {np.asarray(rows).tolist()!r}")
+    return np.ascontiguousarray(picked, dtype=np.int64)
 
 
 class KedSolver:
@@ -114,6 +130,8 @@ class KedSolver:
         self.n_dof = 0
         self.n_freq = 0
         self._t_now = 0.0
+        #: the full displacement and velocity at the last output time (`KedResponse.end`)
+        self._end: tuple[FloatArray, FloatArray] = (np.zeros(0), np.zeros(0))
 
     def _time_of(self) -> float:
         """Start time of the segment being integrated, s (for error messages)."""
@@ -149,7 +167,11 @@ class KedSolver:
         hold: Hold = "start",
         load: LoadRule = "constant",
         progress: ProgressCallback | None = None,
+        rows: ArrayLike | None = None,
     ) -> KedResponse:
+        """Integrate ``system`` over the segments ``times`` from ``z0``, ``zdot0`` (see
+        `flexdyn.ked.integrate.integrate`); ``rows``: the DOFs whose displacements to return (no
+        velocities and accelerations then; the full state at the last output time always)."""
         start_clock = _time.perf_counter()
         seg_t = _check_times(times)
         n_seg = len(seg_t) - 1
@@ -172,17 +194,20 @@ class KedSolver:
         if z_init.shape != (n,) or v_init.shape != (n,):
             raise ModelError(f"KED: z0 and zdot0 must have shape ({n},), got {z_init.shape} and {v_init.shape}")
         self._initial = (z_init, v_init)
+        picked = None if rows is None else _check_rows(rows, n)
         seg_of_sample = np.clip(np.searchsorted(seg_t, out_t, side="right") - 1, 0, n_seg - 1)
         bounds = np.searchsorted(seg_of_sample, np.arange(n_seg + 1), side="left")
 
-        Z = np.empty((len(out_t), n))
-        V = np.empty_like(Z)
-        A = np.empty_like(Z)
+        Z = np.empty((len(out_t), n if picked is None else len(picked)))
+        V = np.empty((len(out_t), n if picked is None else 0))
+        A = np.empty_like(V)
         omegas: list[FloatArray] = []
         with single_blas_thread(n <= SINGLE_THREAD_LIMIT):
-            self._loop(system, seg_t, out_t, bounds, hold, load, progress, Z, V, A, omegas)
-        if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(V))):
-            bad = int(np.argmax(~np.all(np.isfinite(Z), axis=1) | ~np.all(np.isfinite(V), axis=1)))
+            self._loop(system, seg_t, out_t, bounds, hold, load, progress, Z, V, A, omegas, picked)
+        end = (np.asarray(self._end[0], dtype=float), np.asarray(self._end[1], dtype=float))
+        if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(V))) or not np.all(np.isfinite(end)):
+            bad = int(np.argmax(~np.all(np.isfinite(Z), axis=1) | ~np.all(np.isfinite(V), axis=1))) \
+                if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(V))) else len(out_t) - 1
             raise SolverError(f"KED solver '{self.name}' produced non-finite values", time=float(out_t[bad]))
         self.stats.wall_time_s = _time.perf_counter() - start_clock
         omega_arr = np.vstack(omegas) if self.n_freq else np.zeros((n_seg, 0))
@@ -196,6 +221,8 @@ class KedSolver:
             omega=omega_arr,
             stats=self.stats,
             options={**self.options, "hold": hold, "load": load, **self.diagnostics()},
+            end=end,
+            rows=picked,
         )
 
     def _held_segments(self, system: KedSystem, seg_t: FloatArray, hold: Hold, load: LoadRule
@@ -240,15 +267,19 @@ class KedSolver:
         V: FloatArray,
         A: FloatArray,
         omegas: list[FloatArray],
+        rows: NDArray[np.int64] | None = None,
     ) -> None:
         self._step_segments(self._held_segments(system, seg_t, hold, load), len(seg_t) - 1, out_t, bounds, progress,
-                            Z, V, A, omegas)
+                            Z, V, A, omegas, rows)
 
     def _step_segments(self, segments: Iterable[tuple[int, float, float, SegmentMatrices, FloatArray | None]],
                        n_seg: int, out_t: FloatArray, bounds: NDArray[np.intp], progress: ProgressCallback | None,
-                       Z: FloatArray, V: FloatArray, A: FloatArray, omegas: list[FloatArray]) -> None:
-        """Advance segment by segment through the hooks, writing the samples into Z, V, A."""
+                       Z: FloatArray, V: FloatArray, A: FloatArray, omegas: list[FloatArray],
+                       rows: NDArray[np.int64] | None = None) -> None:
+        """Advance segment by segment through the hooks, writing the samples into Z, V, A (only
+        Z's ``rows`` where given) and the last sample's full state into ``self._end``."""
         z_init, v_init = self._initial
+        last = len(out_t) - 1
         for k, t_a, t_b, mats, P_end in segments:
             self._t_now = t_a
             if k == 0:
@@ -256,7 +287,12 @@ class KedSolver:
             lo, hi = int(bounds[k]), int(bounds[k + 1])
             taus = out_t[lo:hi] - t_a
             zs, vs, acc, omega = self._segment(k, mats, t_b - t_a, taus, P_end)
-            Z[lo:hi], V[lo:hi], A[lo:hi] = zs, vs, acc
+            if rows is None:
+                Z[lo:hi], V[lo:hi], A[lo:hi] = zs, vs, acc
+            else:
+                Z[lo:hi] = zs[:, rows]
+            if lo <= last < hi:
+                self._end = (np.array(zs[last - lo]), np.array(vs[last - lo]))
             omegas.append(omega)
             if progress is not None:
                 progress(k + 1, n_seg)

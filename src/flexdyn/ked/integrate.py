@@ -51,6 +51,7 @@ def integrate(
     hold: Hold = "start",
     load: LoadRule = "constant",
     progress: ProgressCallback | None = None,
+    rows: ArrayLike | None = None,
     **options: Any,
 ) -> KedResponse:
     """Integrate ``M(t_k) z'' + C z' + K(t_k) z = P(t_k)`` over the segments ``times``.
@@ -79,6 +80,10 @@ def integrate(
         modal solver evaluates its exact in-segment solution there.
     progress
         Called as ``progress(done, total)`` after each segment.
+    rows
+        Increasing DOF indices: return only their displacements (``z`` (n_t, len(rows)), no
+        velocities or accelerations: what a self-check needs), and the full state at the last
+        output time (`KedResponse.end`) either way.
     **options
         Solver options: modal ``n_modes``, ``damping_ratio``, ``static_correction``; newmark
         ``substeps``, ``beta``, ``gamma``, ``damping_ratio``, ``n_frequencies``. Unknown options
@@ -101,4 +106,4 @@ def integrate(
     else:
         z_init = np.asarray(z0, dtype=float)
         v_init = np.zeros_like(z_init) if zdot0 is None else np.asarray(zdot0, dtype=float)
-    return integrator.solve(system, t, z_init, v_init, t_eval=t_eval, hold=hold, load=load, progress=progress)
+    return integrator.solve(system, t, z_init, v_init, t_eval=t_eval, hold=hold, load=load, progress=progress, rows=rows)

@@ -346,19 +346,20 @@ class ModalDuhamel(KedSolver):
     # -- the compiled path (flexdyn.ked.modal_run) ----------------------------------------------
     def _loop(self, system: KedSystem, seg_t: FloatArray, out_t: FloatArray, bounds: NDArray[np.intp], hold: Hold,
               load: LoadRule, progress: ProgressCallback | None, Z: FloatArray, V: FloatArray, A: FloatArray,
-              omegas: list[FloatArray]) -> None:
+              omegas: list[FloatArray], rows: NDArray[np.int64] | None = None) -> None:
         """Every segment in the compiled kernel where they all carry their modes (no drifting
         frequencies, no static correction, dense matrices); else the per-segment path."""
         segments = list(self._held_segments(system, seg_t, hold, load))
         z_init, v_init = self._initial
         self._start(segments[0][3], z_init, v_init)
         if not all(self._compiled_fits(s[3]) for s in segments):
-            self._step_segments(segments, len(segments), out_t, bounds, progress, Z, V, A, omegas)
+            self._step_segments(segments, len(segments), out_t, bounds, progress, Z, V, A, omegas, rows)
             return
         n, m = self.n_dof, self.n_freq
         state = _KernelState(q=self._q.copy(), v=self._v.copy(), eta=np.zeros(m), etadot=np.zeros(m),
                              phi=np.zeros((n, m)), omega=np.zeros(m), carry=np.zeros(2))
         zeta = self._zeta
+        self._end = (np.zeros(n), np.zeros(n))
         prev: SegmentMatrices | None = None
         # chunks of segments whose stacked matrices stay near 8 MB
         chunk = max(1, min(256, 1_000_000 // (n * n)))
@@ -373,7 +374,7 @@ class ModalDuhamel(KedSolver):
                     if mats.damping is not None:
                         zeta = self._checked_damping(mats, k, mats.modes[0])  # type: ignore[index]
                 zetas[i] = zeta
-            self._run_chunk(part, changed, zetas, out_t, bounds, state, Z, V, A, omegas)
+            self._run_chunk(part, changed, zetas, out_t, bounds, state, Z, V, A, omegas, rows)
             if progress is not None:
                 for k, *_ in part:
                     progress(k + 1, len(segments))
@@ -388,11 +389,14 @@ class ModalDuhamel(KedSolver):
 
     def _run_chunk(self, part: list[tuple[int, float, float, SegmentMatrices, FloatArray | None]], changed: NDArray[np.bool_],
                    zetas: FloatArray, out_t: FloatArray, bounds: NDArray[np.intp], state: "_KernelState",
-                   Z: FloatArray, V: FloatArray, A: FloatArray, omegas: list[FloatArray]) -> None:
+                   Z: FloatArray, V: FloatArray, A: FloatArray, omegas: list[FloatArray],
+                   rows: NDArray[np.int64] | None) -> None:
         m = self.n_freq
         ks = [k for k, *_ in part]
         omega = np.stack([np.asarray(mats.modes[0][:m], dtype=float) for *_, mats, _ in part])  # type: ignore[index]
         phi = np.stack([np.asarray(mats.modes[1][:, :m], dtype=float) for *_, mats, _ in part])  # type: ignore[index]
+        # the displacements of the DOFs asked for only (rows), without rates: a self-check level
+        out_phi = phi if rows is None else np.ascontiguousarray(phi[:, rows, :])
         mphi = np.stack([mats.M for *_, mats, _ in part]) @ phi
         P = np.stack([np.asarray(mats.P, dtype=float) for *_, mats, _ in part])
         t_a = np.array([s[1] for s in part])
@@ -404,9 +408,11 @@ class ModalDuhamel(KedSolver):
         seg_of = np.repeat(np.arange(len(part)), np.diff(local_bounds))
         taus = out_t[lo:hi] - t_a[seg_of]
         e_before, e_start, e_end = np.empty(len(part)), np.empty(len(part)), np.empty(len(part))
+        last = len(out_t) - 1 - lo if lo <= len(out_t) - 1 < hi else -1
         run_segments(omega, phi, mphi, zetas, P, dP, ramp, dt, changed, self.options["switches"] == "corrected",
                      taus, local_bounds, state.q, state.v, state.eta, state.etadot, state.phi, state.omega, state.carry,
-                     Z[lo:hi], V[lo:hi], A[lo:hi], e_before, e_start, e_end)
+                     out_phi, rows is None, last, self._end[0], self._end[1],
+                     Z[lo:hi], V[lo:hi] if rows is None else V, A[lo:hi] if rows is None else A, e_before, e_start, e_end)
         omegas.append(omega)
         for i, k in enumerate(ks):  # the divergence watch, booked in the segments' order
             self._t_now = float(t_a[i])

@@ -119,8 +119,9 @@ def _energy(w: FloatArray, eta: FloatArray, etadot: FloatArray) -> float:  # pra
 @numba.njit(cache=True, nogil=True)
 def _corrected(w: FloatArray, zeta: FloatArray, at: FloatArray, dt: float, eta0: FloatArray, etadot0: FloatArray,
                p: FloatArray, r: FloatArray, G: FloatArray,
-               eta: FloatArray, etadot: FloatArray, etaddot: FloatArray) -> None:  # pragma: no cover (compiled)
-    """`ModalDuhamel._corrected_samples` into ``eta``, ``etadot``, ``etaddot`` (len(at), m)."""
+               eta: FloatArray, etadot: FloatArray, etaddot: FloatArray, rates_from: int) -> None:  # pragma: no cover (compiled)
+    """`ModalDuhamel._corrected_samples` into ``eta``, ``etadot``, ``etaddot`` (len(at), m); the
+    rates from sample ``rates_from`` on (`flexdyn.ked.modal_samples._samples`)."""
     m = w.shape[0]
     half = 0.5 * dt
     n1 = 0
@@ -134,7 +135,7 @@ def _corrected(w: FloatArray, zeta: FloatArray, at: FloatArray, dt: float, eta0:
     a1 = np.empty((n1 + 1, m))
     # the ramp flag as a run-time bool (a literal True would compile _samples a second time)
     ramp = r.shape[0] == m
-    _samples(w, zeta, t1, eta0, etadot0, p, r, ramp, e1, v1, a1)
+    _samples(w, zeta, t1, eta0, etadot0, p, r, ramp, e1, v1, a1, min(rates_from, n1))  # the middle's rates always
     for k in range(n1):
         for i in range(m):
             eta[k, i], etadot[k, i], etaddot[k, i] = e1[k, i], v1[k, i], a1[k, i]
@@ -186,7 +187,7 @@ def _corrected(w: FloatArray, zeta: FloatArray, at: FloatArray, dt: float, eta0:
     t2 = np.empty(n2)
     for k in range(n2):
         t2[k] = at[n1 + k] - half
-    _samples(w, zeta, t2, eta_h, etadot_h, p_half, r, ramp, eta[n1:], etadot[n1:], etaddot[n1:])
+    _samples(w, zeta, t2, eta_h, etadot_h, p_half, r, ramp, eta[n1:], etadot[n1:], etaddot[n1:], max(0, rates_from - n1))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -195,6 +196,7 @@ def run_segments(omega: FloatArray, phi: FloatArray, mphi: FloatArray, zeta: Flo
                  taus: FloatArray, bounds: NDArray[np.int64],
                  q: FloatArray, v: FloatArray, eta: FloatArray, etadot: FloatArray, phi_prev: FloatArray,
                  omega_prev: FloatArray, carry: FloatArray,
+                 out_phi: FloatArray, rates: bool, last: int, z_last: FloatArray, v_last: FloatArray,
                  Z: FloatArray, V: FloatArray, A: FloatArray,
                  e_before: FloatArray, e_start: FloatArray, e_end: FloatArray) -> None:  # pragma: no cover (compiled)
     """Advance the modal state over a chunk of S segments (see the module docstring).
@@ -205,9 +207,11 @@ def run_segments(omega: FloatArray, phi: FloatArray, mphi: FloatArray, zeta: Flo
     its output offsets ``taus[bounds[k]:bounds[k+1]]`` (s). The state carried from chunk to chunk,
     updated in place: ``q``, ``v`` (n,) (the full state where no modes are held yet), ``eta``,
     ``etadot`` (m,), ``phi_prev`` (n, m), ``omega_prev`` (m,), ``carry = [modes held (0/1), last
-    segment's length]``. Outputs: ``Z``, ``V``, ``A`` (samples, n), and the modal energies
-    ``e_before[k]`` (before the switch; NaN where none), ``e_start[k]``, ``e_end[k]`` (J/kg-units
-    of the mass-normalised modes)."""
+    segment's length]``. Outputs: ``Z`` (samples, n_out) from the rows ``out_phi[k]`` (n_out, m)
+    of the modes (``phi`` itself for every DOF), with ``rates`` also ``V``, ``A`` (samples, n);
+    the full ``z_last``, ``v_last`` (n,) of local sample ``last`` (-1: not in this chunk); and
+    the modal energies ``e_before[k]`` (before the switch; NaN where none), ``e_start[k]``,
+    ``e_end[k]`` (J/kg-units of the mass-normalised modes)."""
     S = omega.shape[0]
     m = omega.shape[1]
     G = np.empty((m, m))
@@ -248,15 +252,22 @@ def run_segments(omega: FloatArray, phi: FloatArray, mphi: FloatArray, zeta: Flo
         for i in range(m):
             if zt[i] != 0.0:
                 damped = True
+        # without the rates in the outputs, only the last two samples' (the last output sample's
+        # and the segment end's, the state carried on) are needed
+        rates_from = 0 if rates else max(0, n_at - 2)
         if use_g and not damped:
-            _corrected(w, zt, at, h, eta, etadot, p, r, G, es, vs, as_)
+            _corrected(w, zt, at, h, eta, etadot, p, r, G, es, vs, as_, rates_from)
         else:
-            _samples(w, zt, at, eta, etadot, p, r, ramp, es, vs, as_)
+            _samples(w, zt, at, eta, etadot, p, r, ramp, es, vs, as_, rates_from)
         eta[:] = es[n_at - 1]
         etadot[:] = vs[n_at - 1]
         e_end[k] = _energy(w, eta, etadot)
         carry[1] = h
         if hi > lo:  # straight into the outputs (no temporaries)
-            np.dot(es[: n_at - 1], ph.T, Z[lo:hi])
-            np.dot(vs[: n_at - 1], ph.T, V[lo:hi])
-            np.dot(as_[: n_at - 1], ph.T, A[lo:hi])
+            np.dot(es[: n_at - 1], out_phi[k].T, Z[lo:hi])
+            if rates:
+                np.dot(vs[: n_at - 1], ph.T, V[lo:hi])
+                np.dot(as_[: n_at - 1], ph.T, A[lo:hi])
+            if lo <= last < hi:  # the full state at the last sample: where the next piece starts
+                _times(ph, es[last - lo], z_last)
+                _times(ph, vs[last - lo], v_last)

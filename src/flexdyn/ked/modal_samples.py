@@ -52,7 +52,10 @@ def _uniform_step(taus: FloatArray) -> float:  # pragma: no cover (compiled)
 @numba.njit(cache=True, nogil=True)
 def _samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatArray, etadot0: FloatArray,
              p: FloatArray, r: FloatArray, ramp: bool,
-             eta: FloatArray, etadot: FloatArray, etaddot: FloatArray) -> None:  # pragma: no cover (compiled)
+             eta: FloatArray, etadot: FloatArray, etaddot: FloatArray, rates_from: int = 0) -> None:  # pragma: no cover (compiled)
+    """The samples of `modal_samples` into ``eta``, ``etadot``, ``etaddot``; the rates only from
+    sample ``rates_from`` on (the rows before are left as they are: a caller that needs the
+    displacements alone, and the state at its last samples)."""
     m = omega.shape[0]
     n = taus.shape[0]
     t2 = np.empty(_SERIES_TERMS)
@@ -84,8 +87,6 @@ def _samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatA
                 s = sn / wd if wd != 0.0 else tau
             h = e_ * s
             a_zz = e_ * (c + z * w * s)
-            a_vv = e_ * (c - z * w * s)
-            a_vz = -w2 * h
             x = w * tau
             if tau == 0.0:
                 d = 0.0
@@ -113,13 +114,18 @@ def _samples(omega: FloatArray, zeta: FloatArray, taus: FloatArray, eta0: FloatA
                 d = (1.0 - a_zz) / w2
                 e_r = (tau - h - 2.0 * z * w * d) / w2
             y = a_zz * eta0[i] + h * etadot0[i] + d * p[i]
+            if ramp:
+                y += e_r * r[i]
+            eta[k, i] = y
+            if k < rates_from:
+                continue
+            a_vv = e_ * (c - z * w * s)
+            a_vz = -w2 * h
             yd = a_vz * eta0[i] + a_vv * etadot0[i] + h * p[i]
             load = p[i]
             if ramp:
-                y += e_r * r[i]
                 yd += d * r[i]
                 load += r[i] * tau
-            eta[k, i] = y
             etadot[k, i] = yd
             etaddot[k, i] = load - 2.0 * z * w * yd - w2 * y
 

@@ -46,13 +46,18 @@ class AttachmentFrames:
     ry: FloatArray
     n_t: int
 
-    def displacements(self, field: FloatArray, corotated: bool) -> FloatArray:
+    def displacements(self, field: FloatArray, corotated: bool, columns: IntArray | None = None) -> FloatArray:
         """Displacements (n_rows, n_t, 2) m of the rows' attachments from the elastic ``field``
-        (n_t, n_dof): co-rotated (``corotated``) or in global axes."""
+        (n_t, n_dof): co-rotated (``corotated``) or in global axes. ``columns``: where each of
+        `dofs` is in ``field`` when it holds some DOFs only (default: all, in order)."""
         if field.shape[0] != self.n_t:
             raise ValueError(f"attachment frames of {self.n_t} samples given a field of {field.shape[0]}")
+        cols = self.dofs if columns is None else np.ascontiguousarray(columns, dtype=np.int64)
+        if cols.shape != self.dofs.shape or (len(cols) and not 0 <= int(cols.min()) <= int(cols.max()) < field.shape[1]):
+            raise ValueError(f"attachment frames: columns {cols.tolist()} do not pick the {len(self.dofs)} host DOFs "
+                             f"from a field of {field.shape[1]}")
         out = np.empty((len(self.row), self.n_t, 2))
-        _displacements(np.ascontiguousarray(field, dtype=float), self.dofs, self.c, self.s, self.rx, self.ry,
+        _displacements(np.ascontiguousarray(field, dtype=float), cols, self.c, self.s, self.rx, self.ry,
                        bool(corotated), out)
         return out
 

@@ -50,7 +50,7 @@ import bisect
 import dataclasses
 import time as _time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -355,6 +355,38 @@ class _States:
         return self.held[min(max(k, 0), len(self.held) - 1)]
 
 
+class ElasticFields(Mapping[str, FloatArray]):
+    """A run's full elastic fields (``"z"``, ``"zdot"``, ``"zddot"``, ``"z_static"``, each
+    (n_t, n_dof)): given, or made on first use by ``make`` (the run again with every DOF and the
+    rates: a self-check level computes its attachments' host DOFs only, `KedRun.hosts`)."""
+
+    def __init__(self, values: dict[str, FloatArray] | None = None,
+                 make: Callable[[], dict[str, FloatArray]] | None = None) -> None:
+        if (values is None) == (make is None):
+            raise ValueError("ElasticFields: give the values or how to make them, not both")
+        self._values, self._make = values, make
+
+    def _fields(self) -> dict[str, FloatArray]:
+        if self._values is None:
+            assert self._make is not None
+            self._values, self._make = self._make(), None
+        return self._values
+
+    @property
+    def made(self) -> bool:
+        """Whether the fields exist (given, or made since)."""
+        return self._values is not None
+
+    def __getitem__(self, name: str) -> FloatArray:
+        return self._fields()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._fields())
+
+    def __len__(self) -> int:
+        return len(self._fields())
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class KedRun:
     """Everything a KED run computed, before it is flattened into a `SimulationResult`.
@@ -369,14 +401,17 @@ class KedRun:
     fields into the named points' and the flexible cylinders' ends' displacements,
     `flexdyn.ked.point_frames`: shared by the runs on one structure and motion; ``None``: made on
     first use). ``z``, ``zdot``, ``zddot``, ``z_static``: the same in global axes, turned on first
-    use (a self-check run needs the points' displacements only).
+    use (a self-check run needs the points' displacements only). ``hosts``: ``"z"`` and
+    ``"z_static"`` at the DOFs ``host_rows`` alone (those of the ``frames``' attachments), what
+    a run that is not ``full`` computes (its ``elastic`` fields are then made again on first
+    use); ``end``: the full displacement and velocity at the last output time.
     """
 
     structure: InstantaneousStructure
     rigid: RigidMotion
     segment_times: FloatArray
     time: FloatArray
-    elastic: dict[str, FloatArray]
+    elastic: Mapping[str, FloatArray]
     omega: FloatArray
     options: dict[str, Any]
     stats: SolverStats
@@ -384,6 +419,9 @@ class KedRun:
     boundary: list[StructureState]
     reactions: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
     frames: AttachmentFrames | None = None
+    hosts: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
+    host_rows: NDArray[np.int64] | None = None
+    end: tuple[FloatArray, FloatArray] | None = None
     _global: dict[str, FloatArray] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
     #: the attachments' displacements (`attachment_deviations`) per field, and the frames if made here
     _attached: dict[str, Any] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
@@ -436,7 +474,7 @@ def run_ked(
     o = options if options is not None else KedOptions()
     case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
     return _run(mechanism, case_obj, o, rigid=rigid, n_segments=o.n_segments, n_modes=o.n_modes, reactions=o.reactions,
-                cache=cache, progress=progress)
+                cache=cache, progress=progress, full=True)
 
 
 def _run(
@@ -450,9 +488,12 @@ def _run(
     reactions: bool,
     cache: dict[str, Any] | None,
     progress: bool,
+    full: bool,
 ) -> KedRun:
     """`run_ked` with the segments, the modes kept and the joint forces given apart from the
-    options (the self-check varies them; ``o`` is validated once, when it is made)."""
+    options (the self-check varies them; ``o`` is validated once, when it is made). Not ``full``:
+    the elastic displacements of the attachments' host DOFs alone (`KedRun.hosts`, what the
+    self-check compares), the full fields made again on first use."""
     start = _time.perf_counter()
     flexible, solver, initial_state, split, load, hold = o.flexible, o.solver, o.initial_state, o.split, o.load, o.hold
     frame, geometric, centrifugal, mode_cutoff = o.frame, o.geometric, o.centrifugal, o.mode_cutoff
@@ -482,6 +523,7 @@ def _run(
     cached_motion: RigidMotion | None = cache.get("rigid")
     if cached_motion is not rigid:
         cache["rigid"], cache["instants"], cache["frames"] = rigid, {}, {}
+        cache["jumps"] = acceleration_jumps(rigid.qdd)  # a property of the motion: once for all its runs
     frames = cache.setdefault("frames", {})
     if (case_obj.name, flex_key) not in frames:
         frames[(case_obj.name, flex_key)] = attachment_frames(structure, rigid.q, output_attachments(structure))
@@ -496,7 +538,7 @@ def _run(
         n_seg = int(n_segments)
     if n_seg < 1:
         raise ModelError(f"KED: n_segments = {n_segments!r} must be at least 1")
-    jumps = acceleration_jumps(rigid.qdd)
+    jumps = cache["jumps"] if "jumps" in cache else acceleration_jumps(rigid.qdd)
     seg_t, uniform_mid, is_jump = segment_times(grid, n_seg, jumps)
     bar = None
     if progress:
@@ -594,10 +636,15 @@ def _run(
     last_row = np.searchsorted(grid, seg_t, side="right") - 1
 
     n = structure.n_dof
-    z = np.zeros((n_t, n))
-    zdot = np.zeros((n_t, n))  # fresh zero pages (zeros_like would write every entry once more)
-    zddot = np.zeros((n_t, n))
-    z_static = np.zeros((n_t, n))
+    # a self-check level needs the displacements of its attachments' host DOFs only (`hosts`):
+    # the full fields are then made again on first use (`ElasticFields`)
+    rows = None if full else np.unique(frames[(case_obj.name, flex_key)].dofs)
+    n_out = n if rows is None else len(rows)
+    z = np.zeros((n_t, n_out))
+    zdot = np.zeros((n_t, n if rows is None else 0))  # fresh zero pages (zeros_like would write every entry once more)
+    zddot = np.zeros_like(zdot)
+    z_static = np.zeros((n_t, n_out))
+    z_grav_out = z_grav if rows is None else z_grav[:, rows]
     omegas: list[FloatArray] = []
     steps = eig = fac = 0
     if state_file is not None:  # a given elastic state (flexdyn.ked.given_state)
@@ -651,11 +698,12 @@ def _run(
                                     damping=zetas[p1]),
                 ],
             )
-            response = integrate(seq, seq.times, z_now, v_now, solver=solver, t_eval=out_t, load="constant", **opts)
+            response = integrate(seq, seq.times, z_now, v_now, solver=solver, t_eval=out_t, load="constant", rows=rows,
+                                 **opts)
             z[sl], zdot[sl], zddot[sl] = response.z, response.zdot, response.zddot
-            z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
+            z_now, v_now = response.end[0].copy(), response.end[1].copy()
             frac = np.array([0.0, 1.0])
-            z_static[sl] = z_grav[p0] + frac[:, None] * (z_grav[p1] - z_grav[p0])
+            z_static[sl] = z_grav_out[p0] + frac[:, None] * (z_grav_out[p1] - z_grav_out[p0])
             omegas.append(response.omega[1:])
             steps += response.stats.steps
             eig += response.stats.eigensolves
@@ -711,25 +759,31 @@ def _run(
             def callback(done: int, total: int) -> None:
                 bar.update(1)
         response = integrate(
-            _States(times_p, b_mats, h_mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, hold="midpoint", progress=callback, **opts
+            _States(times_p, b_mats, h_mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, hold="midpoint",
+            progress=callback, rows=rows, **opts
         )
         # z = z_s + w: z_s written straight into the outputs (the sample before the piece may
         # be its first: every row of the piece is overwritten), w added in place
-        outputs = (z[sl], zdot[sl], zddot[sl])
+        outputs = (z[sl], zdot[sl], zddot[sl]) if rows is None else (z[sl],)
+        z_now, v_now = response.end[0].copy(), response.end[1].copy()
         if use_split:
-            cubic_samples(spline.x, spline.c, out_t, derivatives=2, out=outputs)
+            c_out = spline.c if rows is None else spline.c[:, :, rows]
+            cubic_samples(spline.x, c_out, out_t, derivatives=len(outputs) - 1, out=outputs)
+            # the next piece starts from the whole z = z_s + w at this piece's last sample
+            at_end, rate_end = cubic_samples(spline.x, spline.c, out_t[-1:], derivatives=1)
+            z_now += at_end[0]
+            v_now += rate_end[0]
         else:
             for part in outputs:
                 part[...] = 0.0
         for part, w_part in zip(outputs, (response.z, response.zdot, response.zddot)):
             part += w_part
-        z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
         if p1 - p0 >= 2:
-            sag = CubicSpline(times_p, z_grav[p0 : p1 + 1], axis=0)
+            sag = CubicSpline(times_p, z_grav_out[p0 : p1 + 1], axis=0)
             cubic_samples(sag.x, sag.c, out_t, out=(z_static[sl],))
         else:
             frac = (out_t - times_p[0]) / (times_p[-1] - times_p[0])
-            z_static[sl] = z_grav[p0] + frac[:, None] * (z_grav[p1] - z_grav[p0])
+            z_static[sl] = z_grav_out[p0] + frac[:, None] * (z_grav_out[p1] - z_grav_out[p0])
         omegas.append(response.omega)
         steps += response.stats.steps
         eig += response.stats.eigensolves
@@ -741,6 +795,15 @@ def _run(
     if bar is not None:
         bar.close()
     omega = np.vstack(omegas)
+    if rows is None:
+        elastic = ElasticFields({"z": z, "zdot": zdot, "zddot": zddot, "z_static": z_static})
+        hosts: dict[str, FloatArray] = {}
+    else:
+        def again() -> dict[str, FloatArray]:  # the same run with every DOF and the rates
+            return dict(_run(mechanism, case_obj, o, rigid=rigid, n_segments=n_seg, n_modes=n_modes, reactions=False,
+                             cache=cache, progress=False, full=True).elastic)
+
+        elastic, hosts = ElasticFields(make=again), {"z": z, "z_static": z_static}
     stats = SolverStats(
         steps=steps,
         factorizations=fac + len(seg_t),
@@ -758,7 +821,10 @@ def _run(
         rigid=rigid,
         segment_times=seg_t,
         time=grid,
-        elastic={"z": z, "zdot": zdot, "zddot": zddot, "z_static": z_static},
+        elastic=elastic,
+        hosts=hosts,
+        host_rows=rows,
+        end=(z_now, v_now),
         omega=omega,
         options={
             "flexible": list(structure.flexible_members + structure.flexible_cylinders),
@@ -845,11 +911,14 @@ def attachment_deviations(run: KedRun, field: str = "z") -> tuple[AttachmentFram
     frames = _frames_of(run)
     key = f"field:{field}"
     if key not in run._attached:
+        corotated = run.options["frame"] == "co-rotated"
         if field in run._global:
-            values, turn = run._global[field], False
+            run._attached[key] = frames.displacements(run._global[field], False)
+        elif field in run.hosts and run.host_rows is not None:
+            columns = np.searchsorted(run.host_rows, frames.dofs)
+            run._attached[key] = frames.displacements(run.hosts[field], corotated, columns=columns)
         else:
-            values, turn = run.elastic[field], run.options["frame"] == "co-rotated"
-        run._attached[key] = frames.displacements(values, turn)
+            run._attached[key] = frames.displacements(run.elastic[field], corotated)
     out: FloatArray = run._attached[key]
     return frames, out
 
@@ -954,10 +1023,17 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
 
 
 def _last_in_global_axes(run: KedRun, name: str) -> FloatArray:
-    """``run``'s field ``name`` at its last output instant, in global axes (the last row only)."""
-    if name in run._global or run.options["frame"] != "co-rotated":
-        return run._in_global_axes(name)[-1]
-    return to_global(run.structure, run.rigid.q[-1:], run.elastic[name][-1:])[0]
+    """``run``'s ``"z"`` or ``"zdot"`` at its last output instant, in global axes (the last row
+    only: `KedRun.end` where the run has it)."""
+    if name in run._global:
+        return run._global[name][-1]
+    if run.end is not None:
+        last = run.end[0] if name == "z" else run.end[1]
+    else:
+        last = run.elastic[name][-1]
+    if run.options["frame"] != "co-rotated":
+        return last
+    return to_global(run.structure, run.rigid.q[-1:], last[None])[0]
 
 
 def point_deviations(run: KedRun, field: str = "z") -> dict[str, FloatArray]:
@@ -1028,7 +1104,7 @@ def run_ked_checked(
     def run_at(n: int) -> KedRun:
         nonlocal n_dof
         out = _run(mechanism, case_obj, o, rigid=rigid, n_segments=n, n_modes=n_modes, reactions=False,
-                   cache=shared, progress=progress)
+                   cache=shared, progress=progress, full=False)
         n_dof = out.structure.n_dof
         return out
 
