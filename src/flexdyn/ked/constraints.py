@@ -97,12 +97,24 @@ def null_space_stack(C: FloatArray, n: int, times: FloatArray, name: str) -> Flo
     """Orthonormal bases ``T`` (n_s, n, n - rank) of the null spaces of the stacked ``C`` (n_s, rows, n),
     by SVD of ``C^T``, rank decided at 1e-10 of the largest singular value. The rank must be the
     same at every instant and leave a free DOF, else the configuration is singular (SolverError
-    at the first offending time)."""
+    at the first offending time).
+
+    The joints touch few DOFs (17 of the forging structure's 57): a DOF whose column of ``C`` is
+    zero at every instant is free, its unit vector in every null space. So the SVD is of the
+    touched columns alone (the same singular values: the other columns are zero, so the rank
+    decision is the full SVD's), and ``T`` is those unit vectors plus the touched columns' null
+    space embedded; any orthonormal basis of the null space serves (the integrators carry the
+    state in the full coordinates, and every output is invariant to the basis within it)."""
     ns = len(C)
     if C.shape[1] == 0:
         return np.broadcast_to(np.eye(n), (ns, n, n)).copy()
-    U, S, _ = np.linalg.svd(np.transpose(C, (0, 2, 1)), full_matrices=True)
-    ranks = np.sum(S > 1e-10 * S[:, :1], axis=1)
+    used = np.any(C != 0, axis=(0, 1))
+    touched, free = np.flatnonzero(used), np.flatnonzero(~used)
+    if len(touched):
+        U, S, _ = np.linalg.svd(np.transpose(C[:, :, touched], (0, 2, 1)), full_matrices=True)
+        ranks = np.sum(S > 1e-10 * S[:, :1], axis=1)
+    else:  # all rows zero: nothing is held
+        U, ranks = np.zeros((ns, 0, 0)), np.zeros(ns, dtype=np.int64)
     if np.any(ranks != ranks[0]) or ranks[0] >= n:
         bad = int(np.flatnonzero(ranks != ranks[0])[0]) if np.any(ranks != ranks[0]) else 0
         raise SolverError(
@@ -111,7 +123,10 @@ def null_space_stack(C: FloatArray, n: int, times: FloatArray, name: str) -> Flo
             time=float(times[bad]),
         )
     r0 = int(ranks[0])
-    return np.ascontiguousarray(U[:, :, r0:])
+    T = np.zeros((ns, n, n - r0))
+    T[:, free, np.arange(len(free))] = 1.0
+    T[:, touched, len(free):] = U[:, :, r0:]
+    return T
 
 
 def block_index(hosts: IntArray, n: int) -> tuple[IntArray, NDArray[np.bool_]]:
