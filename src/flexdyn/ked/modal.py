@@ -397,7 +397,9 @@ class ModalDuhamel(KedSolver):
         phi = np.stack([np.asarray(mats.modes[1][:, :m], dtype=float) for *_, mats, _ in part])  # type: ignore[index]
         # the displacements of the DOFs asked for only (rows), without rates: a self-check level
         out_phi = phi if rows is None else np.ascontiguousarray(phi[:, rows, :])
-        mphi = np.stack([mats.M for *_, mats, _ in part]) @ phi
+        masses = [mats.M for *_, mats, _ in part]
+        # one mass matrix shared by the instants (a co-rotated frame's constant M): no stack of copies
+        mphi = masses[0] @ phi if all(M is masses[0] for M in masses) else np.stack(masses) @ phi
         P = np.stack([np.asarray(mats.P, dtype=float) for *_, mats, _ in part])
         t_a = np.array([s[1] for s in part])
         dt = np.array([s[2] for s in part]) - t_a

@@ -251,6 +251,15 @@ def prepared_states(
     return stack.as_list()
 
 
+def _strain_energy(instant: dict[str, Any]) -> float:
+    """``z_q^T K z_q / 2`` of a prepared instant's quasi-static response ``z_q`` (J), kept on it:
+    every run through the instant needs it (its divergence watch's allowance)."""
+    if "strain_energy" not in instant:
+        zq = instant["static"][0]
+        instant["strain_energy"] = float(0.5 * zq @ instant["state"].K @ zq)
+    return float(instant["strain_energy"])
+
+
 def _kept_or_computed(kept: list[FloatArray | None], states: list[StructureState],
                       compute: Callable[[list[StructureState]], FloatArray]) -> FloatArray:
     """``compute(states)`` stacked, taking each instant's ``kept`` value where there is one (each
@@ -668,7 +677,7 @@ def _run(
             opts.setdefault("static_correction", True)
     energy = {"energy_load_work_J": 0.0, "energy_switch_gain_J": 0.0}
     if solver == "modal":  # the divergence watch's allowance: the quasi-static strain energy
-        opts.setdefault("energy_scale", float(max(0.5 * zq @ st.K @ zq for zq, st in zip(z_qs, states))))
+        opts.setdefault("energy_scale", max(_strain_energy(known[float(t)]) for t in seg_t))
     growth = 0.0
     if solver == "newmark":
         opts.setdefault("n_frequencies", min(o.n_frequencies, states[0].T.shape[1]))

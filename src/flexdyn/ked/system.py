@@ -300,4 +300,12 @@ def same_matrix(a: Matrix | None, b: Matrix | None) -> bool:
         return bool((a != b).nnz == 0)
     if a_sparse or b_sparse:
         return False
+    # the held matrices of consecutive segments nearly always differ, and a few entries spread
+    # over them say so (a whole comparison costs ~5 us of numpy overhead, ~17000 of them in the
+    # forging study); only where those agree are all entries compared
+    flat_a, flat_b = np.ravel(a), np.ravel(b)
+    size = flat_a.shape[0]
+    for i in (0, size // 3, size // 2, (2 * size) // 3, size - 1):
+        if size and flat_a[i] != flat_b[i]:
+            return False
     return bool(np.array_equal(a, b))
