@@ -84,7 +84,7 @@ from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion
 FloatArray = NDArray[np.float64]
 Frame = Literal["co-rotated", "global"]
 
-__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times"]
+__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times", "release_instants"]
 
 def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
     """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
@@ -269,6 +269,18 @@ def _kept_or_computed(kept: list[FloatArray | None], states: list[StructureState
         return compute(need)
     fresh = iter(compute(need)) if need else iter(())
     return np.stack([k if k is not None else next(fresh) for k in kept])
+
+
+def release_instants(cache: dict[str, Any], flexible: str | Sequence[str], *, geometric: bool) -> int:
+    """Forget ``cache``'s prepared instants of one structure (a flexibility choice, with or
+    without the geometric stiffness), for a caller whose later runs on the cache need them no
+    more (their memory: ~100 kB an instant of a 57-DOF structure). Returns how many it forgot.
+    A later run of that structure prepares them again, with the same values."""
+    flex_key = flexible if isinstance(flexible, str) else tuple(flexible)
+    instants = cache.get("instants", {})
+    gone = [key for key in instants if key[0] == flex_key and key[2] == geometric]
+    count = sum(len(instants.pop(key)) for key in gone)
+    return count
 
 
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:

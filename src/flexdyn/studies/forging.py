@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from flexdyn.io import atomic_output_dir, atomic_write_csv, atomic_write_json, atomic_write_text
 from flexdyn.ked.options import KedOptions
-from flexdyn.ked.simulate import simulate_ked
+from flexdyn.ked.simulate import release_instants, simulate_ked
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.model.mechanism_loader import load_mechanism
 from flexdyn.model.signals import ConstantSignal, SineRampSignal
@@ -103,9 +103,14 @@ def _ked_variants(mechanism: Mechanism, case: str, motion: RigidMotion, *, undef
         opts = KedOptions(flexible=flexible, check=SELF_CHECK, reactions=False, fields=fields, **options)
         return simulate_ked(mechanism, case, opts, rigid=motion, cache=shared)
 
-    runs = {choice: ked(choice, fields=mesh and choice == "all") for choice in FLEXIBLE_CHOICES}
+    runs = {}
+    for choice in FLEXIBLE_CHOICES:
+        runs[choice] = ked(choice, fields=mesh and choice == "all")
+        if choice != "all":  # no later variant runs on these structures: their instants go
+            release_instants(shared, choice, geometric=True)
     # the seed's structure (no geometric stiffness) beside it: what the geometric stiffness changes
     runs["all_no_geometric"] = ked("all", geometric=False)
+    release_instants(shared, "all", geometric=False)
     if undeformed:
         runs["all_undeformed"] = ked("all", initial_state="undeformed")
         # the same naive start on a machine with some damping: where the "initial stage" goes
