@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
@@ -20,7 +21,49 @@ DENSE_LIMIT = 2000
 #: eigenvalues omega^2 above -NEG_TOL * max(omega^2) count as round-off of a zero mode
 NEG_TOL = 1e-10
 
-__all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT"]
+__all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT", "stacked", "cholesky_solves", "lower_inverses"]
+
+
+def stacked(arrays: Sequence[FloatArray]) -> FloatArray:
+    """``np.stack(arrays)``, without the copy where the arrays are equally spaced views of one
+    buffer (the per-instant views of a stack, `StackedStates.as_list`, or every other of them):
+    then a read-only view of those same entries."""
+    first = arrays[0]
+    base = first.base
+    if len(arrays) < 2 or base is None:
+        return np.stack(arrays)
+    shape, strides = first.shape, first.strides
+    for a in arrays:
+        if a.base is not base or a.shape != shape or a.strides != strides or a.dtype != first.dtype:
+            return np.stack(arrays)
+    at = [a.__array_interface__["data"][0] for a in arrays]
+    step = at[1] - at[0]
+    if step == 0 or any(b - a != step for a, b in zip(at, at[1:])):
+        return np.stack(arrays)
+    # each view k starts at at[0] + k step inside base's buffer: the strided view is those entries
+    return np.lib.stride_tricks.as_strided(first, shape=(len(arrays), *shape), strides=(step, *strides), writeable=False)
+
+
+def cholesky_solves(L: FloatArray, B: FloatArray) -> FloatArray:
+    """``A^-1 B`` for each matrix of the stack ``A = L L^T`` (``L`` lower Cholesky factors,
+    ``np.linalg.cholesky``), ``B`` (n_s, r, k): two triangular solves (LAPACK ``dpotrs``) per
+    matrix (numpy has no batched triangular solve: its general solve costs 6x as much)."""
+    X = np.empty_like(B)
+    for i, (l, b) in enumerate(zip(L, B)):
+        X[i], _ = lapack.dpotrs(l.T, b, lower=0)  # l.T: Fortran-ordered, its upper triangle L^T
+    return X
+
+
+def lower_inverses(L: FloatArray) -> FloatArray:
+    """``L^-1`` of each lower-triangular matrix of the stack (LAPACK ``dtrtri``: a third of a
+    general inverse's work, lower-triangular exactly)."""
+    out = np.empty_like(L)
+    for i, l in enumerate(L):
+        # l.T is Fortran-ordered and upper triangular (L^T): its inverse is (L^-1)^T, Fortran-
+        # ordered, so out[i] = its transpose is L^-1 without a reordering copy
+        u, _ = lapack.dtrtri(l.T, lower=0)
+        out[i] = u.T
+    return out
 
 
 def dense(A: Matrix) -> FloatArray:

@@ -66,6 +66,7 @@ from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
+from flexdyn.ked.linalg import cholesky_solves, lower_inverses, stacked
 from flexdyn.ked.options import KedOptions
 from flexdyn.ked.point_frames import AttachmentFrames, attachment_frames
 from flexdyn.ked.reactions import constraint_forces, split_reactions
@@ -89,14 +90,22 @@ __all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactio
 def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
     """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
     Ar = np.transpose(T, (0, 2, 1)) @ A @ T
-    return np.asarray(0.5 * (Ar + np.transpose(Ar, (0, 2, 1))))
+    Ar += np.transpose(Ar, (0, 2, 1))  # numpy copies the overlapping operand first
+    Ar *= 0.5  # the same bits as 0.5 * (Ar + Ar^T), without its two temporaries
+    return np.asarray(Ar)
+
+
+def _stack(states: list[StructureState], field: str) -> FloatArray:
+    """The states' ``field`` stacked: a view where they are consecutive views of one stack
+    (`flexdyn.ked.linalg.stacked`; a batch of `prepared_states` is), else a copy."""
+    return stacked([getattr(s, field) for s in states])
 
 
 def reduced_stiffness(states: list[StructureState]) -> FloatArray:
     """``T^T K T`` (symmetrised) of every state, (n_s, r, r): what `static_responses` and
     `natural_modes` both reduce (either takes it given, so an instant needing both reduces once;
     each instant's product is its own, whatever the batch)."""
-    return _reduce(np.stack([s.T for s in states]), np.stack([s.K for s in states]))
+    return _reduce(_stack(states, "T"), _stack(states, "K"))
 
 
 def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
@@ -111,22 +120,20 @@ def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
 
 def static_responses(states: list[StructureState], Kr: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` of
-    every state (batched Cholesky of ``T^T K T``, or of ``Kr``: their `reduced_stiffness`),
-    each (n_states, n_dof)."""
-    T = np.stack([s.T for s in states])
-    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
-    P, Pg, Pe = (np.stack([getattr(s, f) for s in states]) for f in ("P", "P_gravity", "P_external"))
-    rhs = np.stack([P, Pg, Pg + Pe], axis=2)  # (n_s, n, 3)
-    Lk = _cholesky(Kr, states)
-    y = np.linalg.solve(np.transpose(Lk, (0, 2, 1)), np.linalg.solve(Lk, np.transpose(T, (0, 2, 1)) @ rhs))
-    z = T @ y
+    every state (batched Cholesky of ``T^T K T``, or of ``Kr``: their `reduced_stiffness`, and
+    its triangular solves), each (n_states, n_dof)."""
+    T = _stack(states, "T")
+    Kr = _reduce(T, _stack(states, "K")) if Kr is None else Kr
+    P, Pg = _stack(states, "P"), _stack(states, "P_gravity")
+    rhs = np.stack([P, Pg, Pg + _stack(states, "P_external")], axis=2)  # (n_s, n, 3)
+    z = T @ cholesky_solves(_cholesky(Kr, states), np.transpose(T, (0, 2, 1)) @ rhs)
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
 def mass_factor_inverses(states: list[StructureState]) -> FloatArray:
-    """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``."""
-    T = np.stack([s.T for s in states])
-    return np.asarray(np.linalg.inv(_cholesky(_reduce(T, np.stack([s.M for s in states])), states)))
+    """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``
+    (triangular inverses: lower-triangular exactly)."""
+    return lower_inverses(_cholesky(_reduce(_stack(states, "T"), _stack(states, "M")), states))
 
 
 def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Linv: FloatArray | None = None
@@ -134,23 +141,32 @@ def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Li
     """Natural angular frequencies (rad/s) and mass-normalised modes (in the full coordinates) of
     every state: batched Cholesky of ``T^T M T`` and the standard symmetric eigenproblem of
     ``L^-1 (T^T K T) L^-T`` (``Kr``: the states' `reduced_stiffness`, ``Linv`` their
-    `mass_factor_inverses`, if known)."""
-    T = np.stack([s.T for s in states])
-    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
+    `mass_factor_inverses`, if known). Without ``Kr`` the problem is reduced by ``W = T L^-T``
+    at once, ``W^T K W``, and the modes are ``W V``: the same products in fewer operations
+    (no ``T^T K T``, one product less for the modes)."""
+    T = _stack(states, "T")
     Linv = mass_factor_inverses(states) if Linv is None else Linv
-    A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
-    lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
+    LinvT = np.transpose(Linv, (0, 2, 1))
+    if Kr is None:
+        W = T @ LinvT
+        A = _reduce(W, _stack(states, "K"))
+    else:
+        A = Linv @ Kr @ LinvT
+        A += np.transpose(A, (0, 2, 1))  # symmetrised in place (the bits of 0.5 * (A + A^T))
+        A *= 0.5
+    lam, V = np.linalg.eigh(A)
     if np.any(lam[:, 0] <= 0):
         bad = states[int(np.argmax(lam[:, 0] <= 0))].label
         raise SolverError(f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode")
-    phi = T @ (np.transpose(Linv, (0, 2, 1)) @ V)
+    phi = W @ V if Kr is None else T @ (LinvT @ V)
     omega = np.sqrt(np.clip(lam, 0.0, None))
     return [(omega[i], phi[i]) for i in range(len(states))]
 
 
 def static_responses_and_modes(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
-    """`static_responses` and `natural_modes` of every state."""
-    return (*static_responses(states), natural_modes(states))
+    """`static_responses` and `natural_modes` of every state (``T^T K T`` reduced once)."""
+    Kr = reduced_stiffness(states)
+    return (*static_responses(states, Kr), natural_modes(states, Kr))
 
 
 def mode_damping_ratios(damping: Damping, state: StructureState, modes: tuple[FloatArray, FloatArray]
@@ -249,17 +265,6 @@ def prepared_states(
     if frame == "co-rotated":
         stack = rotate_stack(structure, stack, q)
     return stack.as_list()
-
-
-def _kept_or_computed(kept: list[FloatArray | None], states: list[StructureState],
-                      compute: Callable[[list[StructureState]], FloatArray]) -> FloatArray:
-    """``compute(states)`` stacked, taking each instant's ``kept`` value where there is one (each
-    instant's value is its own, whatever the batch: the same bits either way)."""
-    need = [st for st, k in zip(states, kept) if k is None]
-    if len(need) == len(states):
-        return compute(need)
-    fresh = iter(compute(need)) if need else iter(())
-    return np.stack([k if k is not None else next(fresh) for k in kept])
 
 
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
@@ -521,24 +526,27 @@ def _run(
 
         def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
             missing = [float(t) for t in times if what not in known[float(t)]]
-            if missing:
+            if not missing:
+                return
+            if what == "static":
                 sts = [known[t]["state"] for t in missing]
                 # T^T K T once per instant: the static responses leave it for the modes
-                Kr = _kept_or_computed([known[t].get("Kr") for t in missing], sts, reduced_stiffness)
-                if what == "static":
-                    values: list[Any] = list(zip(*static_responses(sts, Kr)))
-                else:
-                    # the seed's structure has the geometric one's M and T: its mass factors too
-                    Linv = _kept_or_computed([twin.get(t, {}).get("Linv") for t in missing], sts, mass_factor_inverses)
-                    values = natural_modes(sts, Kr, Linv)
-                for i, (t, v) in enumerate(zip(missing, values)):
-                    known[t][what] = v
-                    if what == "static" and "modes" not in known[t]:
+                Kr = reduced_stiffness(sts)
+                for i, (t, v) in enumerate(zip(missing, zip(*static_responses(sts, Kr)))):
+                    known[t]["static"] = v
+                    if "modes" not in known[t]:
                         known[t]["Kr"] = Kr[i]
-                    else:
-                        known[t].pop("Kr", None)
-                    if what == "modes" and geometric:
-                        known[t]["Linv"] = Linv[i]
+                return
+            # the instants with their T^T K T left reduce by it, the others by T L^-T
+            # (`natural_modes`); the mass factors are not kept for the structure without the
+            # geometric stiffness (same M and T): recomputing them costs less than the first
+            # touch of the pages that would keep them (docs/decisions.md)
+            with_Kr = [t for t in missing if "Kr" in known[t]]
+            for group, reduced in ((with_Kr, True), ([t for t in missing if "Kr" not in known[t]], False)):
+                if group:
+                    Kr_kept = stacked([known[t].pop("Kr") for t in group]) if reduced else None
+                    for t, mode in zip(group, natural_modes([known[t]["state"] for t in group], Kr_kept)):
+                        known[t]["modes"] = mode
 
         # the static responses are needed at the boundaries (loads, split), the modes where the
         # matrices are held, at both ends of a jump interval, at the boundaries of a damped split

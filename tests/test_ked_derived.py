@@ -1,0 +1,194 @@
+"""KED's per-instant derived values (static responses, mass factors, natural modes) against a
+dense scipy reference and against the formulas they replaced (general inverse and solves).
+
+The rewrites change the round-off only (triangular LAPACK routines, the reduction by
+``T L^-T``), so the comparisons are to tolerances derived from backward-stability bounds:
+for a backward-stable step on a matrix ``A`` of size ``n`` the computed result is exact for a
+perturbation ``|dA| <~ n eps |A|``; each tolerance below takes that bound with a safety factor
+of 10 and states which norm it is in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from flexdyn.errors import SolverError
+from flexdyn.ked.linalg import cholesky_solves, lower_inverses, stacked
+from flexdyn.ked.options import KedOptions
+from flexdyn.ked.simulate import (
+    mass_factor_inverses,
+    natural_modes,
+    prepared_states,
+    reduced_stiffness,
+    run_ked,
+    static_responses,
+)
+from flexdyn.ked.structure import StructureState, build_structure
+from flexdyn.rigid.simulate import solve_rigid_motion
+from flexdyn.validation.cases_ked_mechanisms import load_example
+
+EPS = float(np.finfo(float).eps)
+SAFETY = 10.0
+
+
+@pytest.fixture(scope="module")
+def slider_crank():  # type: ignore[no-untyped-def]
+    mech, case = load_example("simeon_slider_crank", t_end=0.1)
+    rigid = solve_rigid_motion(mech, case.name)
+    s = build_structure(mech, case)
+    rows = np.arange(0, len(rigid.time), max(1, len(rigid.time) // 12))
+    return mech, case, rigid, prepared_states(s, rigid, rows)
+
+
+def _reduced(st: StructureState) -> tuple[np.ndarray, np.ndarray]:
+    Kr, Mr = st.T.T @ st.K @ st.T, st.T.T @ st.M @ st.T
+    return 0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T)
+
+
+def test_stacked_is_a_view_of_equally_spaced_views_and_a_copy_otherwise() -> None:
+    base = np.arange(5 * 3 * 4, dtype=float).reshape(5, 3, 4)
+    for views in (list(base), list(base)[::2], [base[i] for i in (1, 2, 3)], [base[2], base[1]]):
+        s = stacked(views)
+        np.testing.assert_array_equal(s, np.stack(views))
+        assert np.shares_memory(s, base) and not s.flags.writeable
+    for views in ([base[i] for i in (0, 1, 3)], [base[0], base[1][:, ::-1]], [base[0], base[0] + 1.0], [base[0], base[0]]):
+        s = stacked(views)
+        np.testing.assert_array_equal(s, np.stack(views))
+        assert not np.shares_memory(s, base)
+    assert not np.shares_memory(stacked([base[1]]), base)  # one array: a plain stack
+
+
+def test_prepared_states_stack_without_copies(slider_crank) -> None:  # type: ignore[no-untyped-def]
+    *_, states = slider_crank
+    for field in ("K", "M", "T", "P"):
+        s = stacked([getattr(st, field) for st in states])
+        assert np.shares_memory(s, getattr(states[0], field)), field
+        np.testing.assert_array_equal(s, np.stack([getattr(st, field) for st in states]))
+
+
+def test_triangular_helpers_against_scipy(slider_crank) -> None:  # type: ignore[no-untyped-def]
+    *_, states = slider_crank
+    Mr = np.stack([_reduced(st)[1] for st in states])
+    L = np.linalg.cholesky(Mr)
+    Li = lower_inverses(L)
+    B = np.stack([st.T.T @ np.stack([st.P, st.P_gravity], axis=1) for st in states])
+    X = cholesky_solves(L, B)
+    n = Mr.shape[1]
+    for l, li, a, b, x in zip(L, Li, Mr, B, X):
+        assert np.all(np.triu(li, 1) == 0.0)  # lower triangular exactly
+        # trtri: |L^-1 L - I| <~ n eps cond(L) (backward error of the triangular inverse)
+        cond_l = np.linalg.cond(l)
+        np.testing.assert_allclose(li @ l, np.eye(n), rtol=0, atol=SAFETY * n * EPS * cond_l)
+        # Cholesky solve: relative error <~ n eps cond(A) (cond(A) = cond(L)^2)
+        ref = sla.solve(a, b, assume_a="pos")
+        assert np.max(np.abs(x - ref)) <= SAFETY * n * EPS * cond_l**2 * np.max(np.abs(ref))
+
+
+def test_static_responses_are_the_dense_constrained_solve(slider_crank) -> None:  # type: ignore[no-untyped-def]
+    *_, states = slider_crank
+    z, zg, ze = static_responses(states)
+    for i, st in enumerate(states):
+        Kr, _ = _reduced(st)
+        ref = st.T @ sla.solve(Kr, st.T.T @ np.stack([st.P, st.P_gravity, st.P_gravity + st.P_external], axis=1), assume_a="pos")
+        # both solves are backward stable on Kr: relative error <~ n eps cond(Kr) each
+        tol = 2 * SAFETY * Kr.shape[0] * EPS * np.linalg.cond(Kr)
+        for j, got in enumerate((z[i], zg[i], ze[i])):
+            assert np.max(np.abs(got - ref[:, j])) <= tol * np.max(np.abs(ref[:, j])), (i, j)
+    # the old formula: two general (LU) solves with the Cholesky factor give the same to that bound
+    T = np.stack([st.T for st in states])
+    Kr = reduced_stiffness(states)
+    Lk = np.linalg.cholesky(Kr)
+    P = np.stack([st.P for st in states])[:, :, None]
+    old = (T @ np.linalg.solve(np.transpose(Lk, (0, 2, 1)), np.linalg.solve(Lk, np.transpose(T, (0, 2, 1)) @ P)))[:, :, 0]
+    tol = 2 * SAFETY * Kr.shape[1] * EPS * max(np.linalg.cond(k) for k in Kr)
+    assert np.max(np.abs(static_responses(states, Kr)[0] - old)) <= tol * np.max(np.abs(old))
+
+
+def _eigen_tolerance(Kr: np.ndarray, Mr: np.ndarray) -> float:
+    """Absolute bound on the omega^2 error of the reduction ``L^-1 Kr L^-T`` and its standard
+    eigenproblem: forming it perturbs it by ``<~ n eps ||L^-1||^2 ||Kr||`` (= n eps
+    lam_max(Kr) / lam_min(Mr)), the backward-stable eigensolver by ``n eps ||A||`` less than that."""
+    n = Kr.shape[0]
+    return SAFETY * n * EPS * np.linalg.eigvalsh(Kr)[-1] / np.linalg.eigvalsh(Mr)[0]
+
+
+@pytest.mark.parametrize("given_Kr", [False, True])
+def test_natural_modes_are_the_dense_generalised_eigenproblem(slider_crank, given_Kr) -> None:  # type: ignore[no-untyped-def]
+    """Both reductions (by ``T L^-T`` without ``Kr``, by ``L^-1 Kr L^-T`` with it) against
+    ``scipy.linalg.eigh(T^T K T, T^T M T)``: the frequencies within the eigenvalue bound, the
+    mass-normalised modes (signs aligned) within that bound over the gap to the next
+    eigenvalue (Davis-Kahan), mass-orthonormal."""
+    *_, states = slider_crank
+    modes = natural_modes(states, reduced_stiffness(states) if given_Kr else None)
+    for st, (omega, phi) in zip(states, modes):
+        Kr, Mr = _reduced(st)
+        lam_ref, X = sla.eigh(Kr, Mr)
+        delta = _eigen_tolerance(Kr, Mr)
+        np.testing.assert_allclose(omega**2, lam_ref, rtol=0, atol=2 * delta)
+        phi_ref = st.T @ X
+        gaps = np.diff(lam_ref)
+        gap = np.minimum(np.concatenate([gaps, [np.inf]]), np.concatenate([[np.inf], gaps]))
+        sign = np.sign(np.sum(phi * phi_ref, axis=0))
+        scale = np.max(np.abs(phi_ref), axis=0)
+        err = np.max(np.abs(phi * sign - phi_ref), axis=0) / scale
+        ok = gap > 1e3 * delta  # modes far enough from their neighbours for the bound to be tight
+        assert ok.sum() >= len(lam_ref) // 2
+        assert np.all(err[ok] <= 2 * delta / gap[ok] * np.sqrt(len(lam_ref)) + SAFETY * len(lam_ref) * EPS), err[ok]
+        n = len(lam_ref)
+        np.testing.assert_allclose(phi.T @ st.M @ phi, np.eye(n), rtol=0, atol=SAFETY * n * EPS * np.linalg.cond(Mr))
+
+
+def test_natural_modes_against_the_old_formula(slider_crank) -> None:  # type: ignore[no-untyped-def]
+    """The general inverse of the Cholesky factor (the formula replaced) and the triangular one
+    give the same spectrum within the eigenvalue bound."""
+    *_, states = slider_crank
+    T = np.stack([st.T for st in states])
+    Kr = reduced_stiffness(states)
+    Mr = T.transpose(0, 2, 1) @ np.stack([st.M for st in states]) @ T
+    Linv_old = np.linalg.inv(np.linalg.cholesky(0.5 * (Mr + Mr.transpose(0, 2, 1))))
+    A = Linv_old @ Kr @ Linv_old.transpose(0, 2, 1)
+    lam_old = np.linalg.eigvalsh(0.5 * (A + A.transpose(0, 2, 1)))
+    Linv = mass_factor_inverses(states)
+    for i, (st, (omega, _)) in enumerate(zip(states, natural_modes(states))):
+        Krs, Mrs = _reduced(st)
+        np.testing.assert_allclose(omega**2, lam_old[i], rtol=0, atol=2 * _eigen_tolerance(Krs, Mrs))
+        n = Mrs.shape[0]
+        np.testing.assert_allclose(Linv[i], Linv_old[i], rtol=0,
+                                   atol=SAFETY * n * EPS * np.linalg.cond(Mrs) * np.max(np.abs(Linv_old[i])))
+
+
+def _toy(label: str, K: list[float], M: list[float]) -> StructureState:
+    n = len(K)
+    return StructureState(M=np.diag(M), K=np.diag(K), T=np.eye(n), P=np.ones(n), P_gravity=np.ones(n), P_external=np.zeros(n),
+                          cylinder_stiffness=np.zeros(0), label=label)
+
+
+def test_a_structure_that_is_not_positive_definite_is_named() -> None:
+    good = _toy("t = 0.1 s", [1.0, 2.0, 3.0], [1.0, 1.0, 1.0])
+    free = _toy("t = 0.2 s", [0.0, 2.0, 3.0], [1.0, 1.0, 1.0])  # a free (mechanism) mode: omega = 0
+    unstable = _toy("t = 0.3 s", [1.0, -2.0, 3.0], [1.0, 1.0, 1.0])
+    massless = _toy("t = 0.4 s", [1.0, 2.0, 3.0], [1.0, 0.0, 1.0])
+    with pytest.raises(SolverError, match=r"not positive definite at t = 0\.2 s: a free \(mechanism\) mode"):
+        natural_modes([good, free])
+    with pytest.raises(SolverError, match=r"not positive definite at t = 0\.2 s: a free \(mechanism\) mode"):
+        natural_modes([good, free], reduced_stiffness([good, free]))
+    with pytest.raises(SolverError, match=r"not positive definite at t = 0\.3 s: a free \(mechanism\) mode or a massless DOF"):
+        static_responses([good, unstable])
+    with pytest.raises(SolverError, match=r"not positive definite at t = 0\.4 s: a free \(mechanism\) mode or a massless DOF"):
+        mass_factor_inverses([good, massless])
+    # and the good one alone passes: omega^2 = K / M exactly for the diagonal toy
+    omega, phi = natural_modes([good])[0]
+    np.testing.assert_allclose(omega**2, [1.0, 2.0, 3.0], rtol=4 * EPS)
+    np.testing.assert_allclose(static_responses([good])[0][0], [1.0, 0.5, 1.0 / 3.0], rtol=4 * EPS)
+
+
+def test_the_cache_keeps_no_mass_factors_and_drops_the_reduced_stiffness_with_the_modes(slider_crank) -> None:  # type: ignore[no-untyped-def]
+    mech, case, rigid, _ = slider_crank
+    shared: dict = {}
+    run_ked(mech, case.name, KedOptions(n_segments=6, check="off", reactions=False, fields=False), rigid=rigid, cache=shared)
+    entries = [e for known in shared["instants"].values() for e in known.values()]
+    assert entries and not any("Linv" in e for e in entries)
+    assert all(("Kr" in e) == ("static" in e and "modes" not in e) for e in entries)
+    assert any("modes" in e for e in entries)
