@@ -10,6 +10,8 @@ of 10 and states which norm it is in.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -26,9 +28,11 @@ from flexdyn.ked.simulate import (
     static_responses,
 )
 from flexdyn.ked.structure import StructureState, build_structure
+from flexdyn.model.mechanism_loader import load_mechanism
 from flexdyn.rigid.simulate import solve_rigid_motion
 from flexdyn.validation.cases_ked_mechanisms import load_example
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 EPS = float(np.finfo(float).eps)
 SAFETY = 10.0
 
@@ -48,7 +52,7 @@ def _reduced(st: StructureState) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_stacked_is_a_view_of_equally_spaced_views_and_a_copy_otherwise() -> None:
-    base = np.arange(5 * 3 * 4, dtype=float).reshape(5, 3, 4)
+    base = np.arange(5 * 32 * 40, dtype=float).reshape(5, 32, 40)  # each view over VIEW_BYTES
     for views in (list(base), list(base)[::2], [base[i] for i in (1, 2, 3)], [base[2], base[1]]):
         s = stacked(views)
         np.testing.assert_array_equal(s, np.stack(views))
@@ -58,14 +62,21 @@ def test_stacked_is_a_view_of_equally_spaced_views_and_a_copy_otherwise() -> Non
         np.testing.assert_array_equal(s, np.stack(views))
         assert not np.shares_memory(s, base)
     assert not np.shares_memory(stacked([base[1]]), base)  # one array: a plain stack
+    small = np.zeros((4, 3, 3))  # small arrays are copied (cheaper than reading their addresses)
+    assert not np.shares_memory(stacked(list(small)), small)
 
 
-def test_prepared_states_stack_without_copies(slider_crank) -> None:  # type: ignore[no-untyped-def]
-    *_, states = slider_crank
-    for field in ("K", "M", "T", "P"):
-        s = stacked([getattr(st, field) for st in states])
-        assert np.shares_memory(s, getattr(states[0], field)), field
-        np.testing.assert_array_equal(s, np.stack([getattr(st, field) for st in states]))
+def test_prepared_states_stack_without_copies() -> None:
+    """The forging study's instants (57 DOF): one batch's states stack as views, every other
+    of them too (the segment boundaries or middles of a level)."""
+    mech = load_mechanism(EXAMPLES / "forging_dds.toml")
+    rigid = solve_rigid_motion(mech, "lifting")
+    states = prepared_states(build_structure(mech, mech.case("lifting"), "all"), rigid, np.arange(0, len(rigid.time), 40))
+    for field in ("K", "M", "T"):
+        for part in (states, states[1::2]):
+            s = stacked([getattr(st, field) for st in part])
+            assert np.shares_memory(s, getattr(states[0], field).base), field
+            np.testing.assert_array_equal(s, np.stack([getattr(st, field) for st in part]))
 
 
 def test_triangular_helpers_against_scipy(slider_crank) -> None:  # type: ignore[no-untyped-def]

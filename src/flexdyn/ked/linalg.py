@@ -18,6 +18,8 @@ FloatArray = NDArray[np.float64]
 
 #: below this DOF count sparse matrices are densified and solved with LAPACK
 DENSE_LIMIT = 2000
+#: `stacked` copies arrays smaller than this (bytes) rather than checking they are views
+VIEW_BYTES = 8192
 #: eigenvalues omega^2 above -NEG_TOL * max(omega^2) count as round-off of a zero mode
 NEG_TOL = 1e-10
 
@@ -27,10 +29,11 @@ __all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT", "stack
 def stacked(arrays: Sequence[FloatArray]) -> FloatArray:
     """``np.stack(arrays)``, without the copy where the arrays are equally spaced views of one
     buffer (the per-instant views of a stack, `StackedStates.as_list`, or every other of them):
-    then a read-only view of those same entries."""
+    then a read-only view of those same entries. Arrays under `VIEW_BYTES` are copied: reading
+    an array's address costs more than copying it (1.5 us; a 57 x 57 matrix copies in 4)."""
     first = arrays[0]
     base = first.base
-    if len(arrays) < 2 or base is None:
+    if len(arrays) < 2 or base is None or first.nbytes < VIEW_BYTES:
         return np.stack(arrays)
     shape, strides = first.shape, first.strides
     for a in arrays:
