@@ -109,35 +109,44 @@ class Attachments:
         self._it = np.where(self.on, self.col_t, -1)
 
     def positions(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Global positions (k, 2) and ``A s`` (k, 2); for ground points ``A s = s``."""
-        qe = np.concatenate((q, _ZERO3))
-        theta = qe[self._it]
+        """Global positions (k, 2) and ``A s`` (k, 2); for ground points ``A s = s``. Stacked
+        coordinates ``q`` (..., n) give (..., k, 2)."""
+        qe = _with_ground(q)
+        theta = qe[..., self._it]
         c, sn = np.cos(theta), np.sin(theta)
         sx, sy = self.s[:, 0], self.s[:, 1]
-        As = np.empty_like(self.s)
-        As[:, 0] = c * sx - sn * sy
-        As[:, 1] = sn * sx + c * sy
-        pos = np.empty_like(self.s)
-        pos[:, 0] = qe[self._ix] + As[:, 0]
-        pos[:, 1] = qe[self._iy] + As[:, 1]
+        As = np.empty(theta.shape + (2,))
+        As[..., 0] = c * sx - sn * sy
+        As[..., 1] = sn * sx + c * sy
+        pos = np.empty_like(As)
+        pos[..., 0] = qe[..., self._ix] + As[..., 0]
+        pos[..., 1] = qe[..., self._iy] + As[..., 1]
         return pos, As
 
     def velocities(self, qd: FloatArray, As: FloatArray) -> FloatArray:
-        """Global velocities (k, 2): ``r' + B s theta'`` with ``B s = perp(A s)``."""
-        qe = np.concatenate((qd, _ZERO3))
-        w = qe[self._it]
+        """Global velocities (k, 2): ``r' + B s theta'`` with ``B s = perp(A s)`` (stacked as
+        `positions`)."""
+        qe = _with_ground(qd)
+        w = qe[..., self._it]
         v = np.empty_like(As)
-        v[:, 0] = qe[self._ix] - As[:, 1] * w
-        v[:, 1] = qe[self._iy] + As[:, 0] * w
+        v[..., 0] = qe[..., self._ix] - As[..., 1] * w
+        v[..., 1] = qe[..., self._iy] + As[..., 0] * w
         return v
 
     def quadratic(self, qd: FloatArray, As: FloatArray) -> FloatArray:
-        """Velocity-dependent acceleration ``-A s theta'^2`` (k, 2)."""
-        w = np.concatenate((qd, _ZERO3))[self._it]
-        return -As * (w * w)[:, None]
+        """Velocity-dependent acceleration ``-A s theta'^2`` (k, 2) (stacked as `positions`)."""
+        w = _with_ground(qd)[..., self._it]
+        return -As * (w * w)[..., None]
 
     def subset(self, index: IntArray) -> Attachments:
         return Attachments(self.body[index], self.s[index])
+
+
+def _with_ground(q: FloatArray) -> FloatArray:
+    """``q`` (..., n) extended by the ground's three zero coordinates (..., n + 3)."""
+    if q.ndim == 1:
+        return np.concatenate((q, _ZERO3))
+    return np.concatenate((q, np.zeros(q.shape[:-1] + (3,))), axis=-1)
 
 
 def _join(*arrays: IntArray) -> IntArray:

@@ -90,6 +90,20 @@ def _singular_error(system: ConstraintSystem, q: FloatArray, t: float, why: str)
     )
 
 
+def prepare_motion(system: ConstraintSystem, times: FloatArray, options: KinematicsOptions,
+                   q_guess: FloatArray | None = None) -> tuple[FloatArray, int, tuple[FloatArray, FloatArray, FloatArray]]:
+    """What precedes the tracking over ``times``: the strokes, locked lengths and mobility
+    checked, the pose assembled at ``times[0]`` (from ``q_guess``, default the assembly pose).
+    Returns ``(q, assembly iterations, (values, rates, accelerations) of the drivers)``."""
+    q0 = system.mechanism.assembly_pose() if q_guess is None else q_guess
+    values, rates, accels = system.driver_values(times)
+    check_strokes(system, times, values, options.stroke_slack)
+    check_locked(system, options.stroke_slack)
+    check_mobility(system, q0)
+    q, iterations = assemble(system, q0, values[:, 0], options)
+    return q, iterations, (values, rates, accels)
+
+
 @dataclass(slots=True)
 class KinematicState:
     """The kinematic solution at one time, with the factorized Jacobian for dynamics."""
@@ -116,12 +130,7 @@ def iterate_motion(
     configuration or a failed corrector (with the time and the constraints involved).
     """
     opts = options or KinematicsOptions()
-    q0 = system.mechanism.assembly_pose() if q_guess is None else q_guess
-    values, rates, accels = system.driver_values(times)
-    check_strokes(system, times, values, opts.stroke_slack)
-    check_locked(system, opts.stroke_slack)
-    check_mobility(system, q0)
-    q, iterations = assemble(system, q0, values[:, 0], opts)
+    q, iterations, (values, rates, accels) = prepare_motion(system, times, opts, q_guess)
     tol = opts.position_tolerance * system.length_scale
     sparse = opts.use_sparse(system.n_coords)
     qd = np.zeros_like(q)
@@ -199,16 +208,12 @@ def solve_kinematics(
     case = mech.case(case_name)
     system = compile_system(mech, case)
     grid = case.times() if times is None else np.asarray(times, dtype=float)
-    n = system.n_coords
-    q = np.zeros((len(grid), n))
-    qd = np.zeros_like(q)
-    qdd = np.zeros_like(q)
-    total = 0
+    from flexdyn.kinematics.tracking import track_motion  # it runs iterate_motion where it must
+
     with threadpool_limits(1, "blas"):  # small dense factorizations: one thread is faster
-        for state in iterate_motion(system, grid, options):
-            q[state.index], qd[state.index], qdd[state.index] = state.q, state.qd, state.qdd
-            total += state.newton_iterations
-    return KinematicMotion(system=system, time=grid, q=q, qd=qd, qdd=qdd, newton_iterations=total)
+        tracked = track_motion(system, grid, options)
+    return KinematicMotion(system=system, time=grid, q=tracked.q, qd=tracked.qd, qdd=tracked.qdd,
+                           newton_iterations=int(tracked.iterations.sum()))
 
 
 def point_trajectory(mech: Mechanism, q: FloatArray, point: str, body: str | None = None) -> FloatArray:

@@ -132,66 +132,83 @@ def build_mass_model(mech: Mechanism, case: LoadCase) -> MassModel:
 
 
 def _transpose_jacobian_apply(att: Attachments, As: FloatArray, F: FloatArray, n: int) -> FloatArray:
-    """``sum_P J_P^T F_P`` for point forces ``F`` (k, 2) at attachments: (n,)."""
-    out = np.zeros(n)
+    """``sum_P J_P^T F_P`` for point forces ``F`` (n_t, k, 2) at attachments: (n_t, n)."""
+    out = np.zeros((n, F.shape[0]))  # coordinates first: np.add.at sums over repeated rows
     b = att.body
-    np.add.at(out, 3 * b, F[:, 0])
-    np.add.at(out, 3 * b + 1, F[:, 1])
-    np.add.at(out, 3 * b + 2, -As[:, 1] * F[:, 0] + As[:, 0] * F[:, 1])
-    return out
+    np.add.at(out, 3 * b, F[..., 0].T)
+    np.add.at(out, 3 * b + 1, F[..., 1].T)
+    np.add.at(out, 3 * b + 2, (-As[..., 1] * F[..., 0] + As[..., 0] * F[..., 1]).T)
+    return out.T
 
 
 def generalized_forces(model: MassModel, q: FloatArray, qd: FloatArray, qdd: FloatArray, scale: FloatArray) -> FloatArray:
     """``Q - M qddot`` minus the lumped masses' inertial forces: the right-hand side of
-    ``Phi_q^T lambda = ...``, (n,). ``scale`` (n_forces,) multiplies the external forces."""
-    n = len(q)
+    ``Phi_q^T lambda = ...``, (n,). ``scale`` (n_forces,) multiplies the external forces.
+    Stacked states (n_t, n) with ``scale`` (n_t, n_forces) give (n_t, n)."""
+    if q.ndim == 1:
+        return generalized_forces(model, q[None], qd[None], qdd[None], scale[None])[0]
+    n_t, n = q.shape
     g = model.gravity
-    rhs = np.zeros(n)
+    rhs = np.zeros((n_t, n))
     m = model.body_mass
-    rhs[0::3] = m[0::3] * g[0]
-    rhs[1::3] = m[1::3] * g[1]
+    rhs[:, 0::3] = m[0::3] * g[0]
+    rhs[:, 1::3] = m[1::3] * g[1]
     rhs -= m * qdd
     if len(model.lumped_mass):
         _, As = model.lumped.positions(q)
         acc = _point_acceleration(model.lumped, As, qd, qdd)
-        F = model.lumped_mass[:, None] * (g[None, :] - acc)
+        F = model.lumped_mass[:, None] * (g - acc)
         rhs += _transpose_jacobian_apply(model.lumped, As, F, n)
-        np.add.at(rhs, 3 * model.lumped.body + 2, -model.lumped_inertia * qdd[3 * model.lumped.body + 2])
+        b = model.lumped.body
+        own = np.zeros((n, n_t))
+        np.add.at(own, 3 * b + 2, (-model.lumped_inertia * qdd[:, 3 * b + 2]).T)
+        rhs += own.T
     if len(model.force_vectors):
         _, As = model.forces.positions(q)
-        rhs += _transpose_jacobian_apply(model.forces, As, model.force_vectors * scale[:, None], n)
+        rhs += _transpose_jacobian_apply(model.forces, As, model.force_vectors * scale[:, :, None], n)
     return rhs
 
 
 def _point_acceleration(att: Attachments, As: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
     b = att.body
-    alpha = qdd[3 * b + 2]
-    lin = np.stack([qdd[3 * b] - As[:, 1] * alpha, qdd[3 * b + 1] + As[:, 0] * alpha], axis=-1)
+    alpha = qdd[:, 3 * b + 2]
+    lin = np.stack([qdd[:, 3 * b] - As[..., 1] * alpha, qdd[:, 3 * b + 1] + As[..., 0] * alpha], axis=-1)
     return lin + att.quadratic(qd, As)
 
 
 def energies(model: MassModel, q: FloatArray, qd: FloatArray) -> tuple[float, float]:
     """Kinetic and potential energy (J) at one state."""
+    T, V = energy_history(model, q[None], qd[None])
+    return float(T[0]), float(V[0])
+
+
+def energy_history(model: MassModel, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Kinetic and potential energy (J) at stacked states ``q``, ``qd`` (n_t, n): (n_t,) each."""
     m = model.body_mass
-    T = 0.5 * float(np.sum(m * qd**2))
+    T = 0.5 * np.sum(m * qd**2, axis=1)
     g = model.gravity
-    V = -float(np.sum(m[0::3] * (g[0] * q[0::3] + g[1] * q[1::3])))
+    V = -np.sum(m[0::3] * (g[0] * q[:, 0::3] + g[1] * q[:, 1::3]), axis=1)
     if len(model.lumped_mass):
         pos, As = model.lumped.positions(q)
         v = model.lumped.velocities(qd, As)
-        w = qd[3 * model.lumped.body + 2]
-        T += 0.5 * float(np.sum(model.lumped_mass * np.sum(v**2, axis=1) + model.lumped_inertia * w**2))
-        V -= float(np.sum(model.lumped_mass * (pos @ g)))
-    return T, V
+        w = qd[:, 3 * model.lumped.body + 2]
+        T = T + 0.5 * np.sum(model.lumped_mass * np.sum(v**2, axis=2) + model.lumped_inertia * w**2, axis=1)
+        V = V - np.sum(model.lumped_mass * (pos @ g), axis=1)
+    return np.asarray(T), np.asarray(V)
 
 
 def external_power(model: MassModel, q: FloatArray, qd: FloatArray, scale: FloatArray) -> float:
-    """Power of the external forces, W."""
+    """Power of the external forces, W, at one state."""
+    return float(external_power_history(model, q[None], qd[None], scale[None])[0])
+
+
+def external_power_history(model: MassModel, q: FloatArray, qd: FloatArray, scale: FloatArray) -> FloatArray:
+    """Power of the external forces (W) at stacked states (n_t, n), ``scale`` (n_t, n_forces): (n_t,)."""
     if not len(model.force_vectors):
-        return 0.0
+        return np.zeros(len(q))
     _, As = model.forces.positions(q)
     v = model.forces.velocities(qd, As)
-    return float(np.sum(model.force_vectors * scale[:, None] * v))
+    return np.asarray(np.sum(model.force_vectors * scale[:, :, None] * v, axis=(1, 2)))
 
 
 def multipliers(system: ConstraintSystem, model: MassModel, state: KinematicState, scale: FloatArray) -> FloatArray:

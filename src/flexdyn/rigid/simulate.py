@@ -14,16 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
-from flexdyn.kinematics.planar import (
-    ConstraintSystem,
-    KinematicsOptions,
-    compile_system,
-    iterate_motion,
-    point_trajectory,
-)
+from flexdyn.kinematics.planar import ConstraintSystem, KinematicsOptions, compile_system, point_trajectory
+from flexdyn.kinematics.tracking import track_motion
 from flexdyn.model.mechanism import LoadCase, Mechanism
 from flexdyn.results import SimulationResult, SolverStats
-from flexdyn.rigid.dynamics import MassModel, build_mass_model, energies, external_power, multipliers
+from flexdyn.rigid.dynamics import (
+    MassModel, build_mass_model, energy_history, external_power_history, generalized_forces,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -166,31 +163,26 @@ def solve_rigid_motion(
     system = compile_system(mechanism, case)
     model = build_mass_model(mechanism, case)
     grid = case.times() if times is None else np.asarray(times, dtype=float)
-    n_t, n, m = len(grid), system.n_coords, system.n_rows
-    q = np.zeros((n_t, n))
-    qd = np.zeros_like(q)
-    qdd = np.zeros_like(q)
-    lam = np.zeros((n_t, m))
-    kinetic = np.zeros(n_t)
-    potential = np.zeros(n_t)
-    p_ext = np.zeros(n_t)
+    n_t = len(grid)
     scales = model.force_scale(grid)
     _, rates, _ = system.driver_values(grid)
-    iterations = 0
-    states = iterate_motion(system, grid, options)
+    bar = None
     if progress:
         from tqdm import tqdm
 
-        states = tqdm(states, total=n_t, desc=f"rigid {case.name}", unit="step", leave=False, disable=None)
+        bar = tqdm(total=n_t, desc=f"rigid {case.name}", unit="step", leave=False, disable=None)
     # small dense factorizations: one BLAS thread is faster on a loaded machine
     with threadpool_limits(1, "blas"):
-        for state in states:
-            k = state.index
-            q[k], qd[k], qdd[k] = state.q, state.qd, state.qdd
-            lam[k] = multipliers(system, model, state, scales[:, k])
-            kinetic[k], potential[k] = energies(model, state.q, state.qd)
-            p_ext[k] = external_power(model, state.q, state.qd, scales[:, k])
-            iterations += state.newton_iterations
+        tracked = track_motion(system, grid, options, factors=True)
+    if bar is not None:
+        bar.update(n_t)
+        bar.close()
+    q, qd, qdd = tracked.q, tracked.qd, tracked.qdd
+    iterations = int(tracked.iterations.sum())
+    # the multipliers from Phi_q^T lambda = Q - M qddot, each time with its own factors
+    lam = tracked.solve_transposed(generalized_forces(model, q, qd, qdd, scales.T))
+    kinetic, potential = energy_history(model, q, qd)
+    p_ext = external_power_history(model, q, qd, scales.T)
     driver_power = -np.sum(lam[:, system.driver_rows] * rates.T, axis=1) if len(system.driver_rows) else np.zeros(n_t)
     stats = SolverStats(
         steps=n_t,
