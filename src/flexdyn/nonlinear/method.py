@@ -128,12 +128,15 @@ def member_beams(member: Any, points: dict[str, FloatArray]
     return pieces, anchors, welds
 
 
-def _remember_last(stiffness: Callable[[float], float]) -> Callable[[float], float]:
+def _remember_last(stiffness: Callable[[Any], Any]) -> Callable[[Any], Any]:
     """``stiffness`` (a pure function of the piston length) with a one-entry memory: every Newton
-    iteration of a step asks for the oil column's stiffness at the same prescribed length."""
+    iteration of a step asks for the oil column's stiffness at the same prescribed length. An
+    array of lengths goes to the law in one call (the compiled steps take k at every step)."""
     last: list[float] = [math.nan, math.nan]
 
-    def remembered(length: float) -> float:
+    def remembered(length: Any) -> Any:
+        if np.ndim(length):
+            return np.asarray(stiffness(length), dtype=float)
         if length != last[0]:
             last[0], last[1] = length, float(np.asarray(stiffness(length)).reshape(-1)[0])
         return last[1]
@@ -332,7 +335,7 @@ def convert(mechanism: Any, case: Any, *, flexible: str | Sequence[str] = "all",
 
 def spring_force_history(system: Any, traj: Any) -> FloatArray:
     """Axial force (N, tension positive) of every compliant cylinder at the output times, (n_t, n_c)."""
-    return np.array([system.spring_forces(q, v, float(t))[3] for q, v, t in zip(traj.q, traj.v, traj.time)])
+    return np.asarray(system.spring_force_history(np.asarray(traj.q), np.asarray(traj.v), traj.time))
 
 
 def apply_mechanism_state(system: Any, path: str, t_start: float) -> None:

@@ -21,6 +21,7 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.modal import constrained_modes
@@ -139,10 +140,10 @@ class PlanarStatic:
 
     def linearise(self, q: FloatArray, lam: FloatArray, t: float, factor: float
                   ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        r, g, K = self.system.static_residual(q, lam, t, factor)
+        r, g, K, G = self.system.static_linearisation(q, lam, t, factor)
         if self.extra_force is not None:
             r = r + self.extra_force[self.system.free]
-        return r, g, K, self.system.constraint_jacobian(q) if self.system.n_con else None
+        return r, g, K, G
 
     def update(self, q: FloatArray, dx: FloatArray) -> FloatArray:
         q = q.copy()
@@ -193,12 +194,15 @@ def quasi_static_start(system: Any, t0: float, *, inertia: bool = False) -> None
 def static_path(system: Any, times: FloatArray, guesses: list[FloatArray]) -> list[FloatArray]:
     """Static equilibrium configurations at ``times`` (gravity and loads, prescribed motions
     at each time), each found by Newton from the matching ``guesses`` (e.g. the dynamic states)."""
+    if len(times) != len(guesses):
+        raise ValueError(f"static_path: {len(times)} times but {len(guesses)} guesses")
     lam = getattr(system, "start_multipliers", None)
     lam = np.zeros(system.n_con) if lam is None else lam
     out = []
-    for t, q in zip(times, guesses):
-        qs, lam = static_newton(system, np.asarray(q, dtype=float), lam, float(t))
-        out.append(qs)
+    with threadpool_limits(1, "blas"):  # small dense saddle-point solves: one thread is faster
+        for t, q in zip(times, guesses):
+            qs, lam = static_newton(system, np.asarray(q, dtype=float), lam, float(t))
+            out.append(qs)
     return out
 
 
@@ -210,8 +214,7 @@ def lowest_frequency(system: Any, t: float) -> float:
     lam = np.zeros(system.n_con) if lam is None else lam
     zero = np.zeros(system.n_tan)
     system.impose(q, zero.copy(), zero.copy(), t)
-    _, _, K = system.static_residual(q, lam, t, 1.0)
-    G = system.constraint_jacobian(q) if system.n_con else None
+    _, _, K, G = system.static_linearisation(q, lam, t, 1.0)
     try:
         w2, _ = constrained_modes(K, system.mass_free, G, 1)
     except SolverError as exc:

@@ -146,7 +146,11 @@ def cylinder_signals(model: FlexibleSystem, system: Any, q_positions: Any, qs: A
         units[f"cylinder_length:{dc.name}"], units[f"cylinder_force:{dc.name}"] = "m", "N"
     if not model.cylinders:
         return signals, units
-    forces = np.array([system.spring_forces(q, v, float(t))[3] for q, v, t in zip(qs, vs, times)])
+    history = getattr(system, "spring_force_history", None)  # the planar system's: every state at once
+    if history is not None:
+        forces = np.asarray(history(np.asarray(qs), np.asarray(vs), times))
+    else:
+        forces = np.array([system.spring_forces(q, v, float(t))[3] for q, v, t in zip(qs, vs, times)])
     for i, cy in enumerate(model.cylinders):
         pb = system.anchor_positions(q_positions, cy.b)
         pa = system.anchor_positions(q_positions, cy.a) if cy.a is not None else np.asarray(cy.ground_point)[None, :]

@@ -29,6 +29,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from flexdyn.nonlinear import banded, kernels2d
+from flexdyn.nonlinear.system2d import spring_stiffness
 from flexdyn.nonlinear.integrator import CONTRACTION_LIMIT, GeneralizedAlpha, NewtonSettings, _State
 from flexdyn.results import SolverStats
 
@@ -437,25 +438,9 @@ class CompiledSteps2D:
                 lp[:, i], lpd[:, i] = jet[0], jet[1]
             else:
                 lp[:, i] = L0
-            k[:, i] = self._stiffness(cy, lp[:, i])
+            k[:, i] = spring_stiffness(cy, lp[:, i])
             c[:, i] = cy.damping + beta * k[:, i]
         return k, lp, lpd, c
-
-    @staticmethod
-    def _stiffness(cy: Any, lengths: FloatArray) -> FloatArray:
-        """k at every length: one vectorised call when the stiffness law takes arrays (the oil
-        column's does), else one call per length."""
-        if not callable(cy.stiffness):
-            return np.full(len(lengths), float(cy.stiffness))
-        if np.all(lengths == lengths[0]):
-            return np.full(len(lengths), cy.stiffness_at(float(lengths[0])))
-        try:
-            k = np.asarray(cy.stiffness(lengths), dtype=float)
-            if k.shape == lengths.shape:
-                return k
-        except (TypeError, ValueError):
-            pass
-        return np.array([cy.stiffness_at(float(x)) for x in lengths])
 
     def run(self, ga: GeneralizedAlpha, st: _State, times: FloatArray, record: NDArray[np.bool_],
             newton: NewtonSettings, stats: SolverStats) -> tuple[int, _State, list[tuple[float, Any, FloatArray, FloatArray, FloatArray]]]:

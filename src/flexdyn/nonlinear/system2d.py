@@ -507,6 +507,33 @@ class System2D:
         C = (gf.T * cs) @ gf if (beta > 0 or any(cy.damping > 0 for cy, *_ in self.springs)) else None
         return F, Kf, C, forces
 
+    def spring_force_history(self, q_hist: FloatArray, v_hist: FloatArray, times: FloatArray) -> FloatArray:
+        """Axial force (N, tension positive) of every compliant cylinder at every state of a
+        history (n_t, n_springs): `spring_forces`' ``N = k(l_p) (l - l_p) + c (l' - l_p')``
+        evaluated for all states at once."""
+        q2, v2 = np.atleast_2d(q_hist), np.atleast_2d(v_hist)
+        t = np.asarray(times, dtype=float)
+        out = np.zeros((len(q2), len(self.springs)))
+        beta = self.model.rayleigh_beta
+        for i, (cy, nb, db, na, da, gp, L0) in enumerate(self.springs):
+            pb, vb = _point_motion(q2, v2, nb, db)
+            if na >= 0:
+                pa, va = _point_motion(q2, v2, na, da)
+            else:
+                pa, va = np.asarray(gp, dtype=float)[None, :], np.zeros((1, 2))
+            d = pb - pa
+            length = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+            if cy.length is not None:
+                jet = cy.length.evaluate(t)
+                lp, lpd = np.asarray(jet[0], dtype=float), np.asarray(jet[1], dtype=float)
+            else:
+                lp, lpd = np.full(len(t), L0), np.zeros(len(t))
+            k = spring_stiffness(cy, lp)
+            c = cy.damping + beta * k
+            rate = np.sum(d * (vb - va), axis=1) / length
+            out[:, i] = np.where(c > 0, k * (length - lp) + c * (rate - lpd), k * (length - lp))
+        return out
+
     def constraint_jacobian_full(self, q: FloatArray) -> FloatArray:
         """Constraint Jacobian (n_con, n_tan)."""
         return self._constraints(q, np.zeros(self.n_con), 0.0, False)[1]
@@ -742,16 +769,61 @@ class System2D:
     def static_residual(self, q: FloatArray, lam: FloatArray, t: float, factor: float
                         ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Static residual F_int + G^T lam - factor f_ext on the free DOFs, constraints, tangent."""
-        F, K, _ = self.internal_force(q, None, tangent=True)
-        assert K is not None
+        r, g, K, _ = self.static_linearisation(q, lam, t, factor)
+        return r, g, K
+
+    def static_linearisation(self, q: FloatArray, lam: FloatArray, t: float, factor: float
+                             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """`static_residual` and the constraint Jacobian on the free DOFs (``None`` without
+        constraints). The beam forces and their tangent come from the compiled `kernels2d` (the
+        formulas of `beam2d.internal_forces`; no rates at rest, so no material damping), the
+        constraint values, Jacobian and Hessian from one kernel call."""
+        n, nf = self.n_tan, len(self.free)
+        F = np.zeros(n)
+        Kb = np.zeros((nf + 1, nf + 1))  # the last row and column collect the eliminated DOFs
+        if len(self.conn):
+            kernels2d.beam_forces(q, self.conn, self.L0, self.EA, self.GA, self.EI, F, q, 0.0)  # q: no rates read
+            kernels2d.beam_tangent(q, self.conn, self.L0, self.EA, self.GA, self.EI, self.free_map, Kb,
+                                   self._no_values, True, self._no_values, 0.0)
+        K = Kb[:nf, :nf]
         if self.springs:
             Fs, Ks, _, _ = self.spring_forces(q, None, t, tangent=True)
             assert Ks is not None
             F, K = F + Fs, K + Ks
         r = F - factor * self.external_force(q, t)
         g = np.zeros(0)
+        G_free: FloatArray | None = None
         if self.n_con:
-            r += self.constraint_jacobian_full(q).T @ lam
-            g = self.constraint_values(q, t)
-            K = K + self._constraint_hessian(q, lam)
-        return r[self.free], g, K
+            g, G, nh = self._constraints(q, lam, t, True)
+            r += G.T @ lam
+            H = np.zeros((nf + 1, nf + 1))
+            kernels2d.scatter_triplets(H, self.free_map, *self._h_buffers, nh)
+            K = K + H[:nf, :nf]
+            G_free = G[:, self.free]
+        return r[self.free], g, K, G_free
+
+
+def _point_motion(q: FloatArray, v: FloatArray, node: int, d: tuple[float, float]) -> tuple[FloatArray, FloatArray]:
+    """Position and velocity (n_t, 2) of the point at body-frame offset ``d`` of ``node``."""
+    th, om = q[:, 3 * node + 2], v[:, 3 * node + 2]
+    c, s = np.cos(th), np.sin(th)
+    rx, ry = c * d[0] - s * d[1], s * d[0] + c * d[1]
+    p = np.column_stack((q[:, 3 * node] + rx, q[:, 3 * node + 1] + ry))
+    vel = np.column_stack((v[:, 3 * node] - om * ry, v[:, 3 * node + 1] + om * rx))
+    return p, vel
+
+
+def spring_stiffness(cy: Any, lengths: FloatArray) -> FloatArray:
+    """A compliant cylinder's k at every piston length: one vectorised call when the stiffness
+    law takes arrays (the oil column's does), else one call per length."""
+    if not callable(cy.stiffness):
+        return np.full(len(lengths), float(cy.stiffness))
+    if np.all(lengths == lengths[0]):
+        return np.full(len(lengths), cy.stiffness_at(float(lengths[0])))
+    try:
+        k = np.asarray(cy.stiffness(lengths), dtype=float)
+        if k.shape == lengths.shape:
+            return k
+    except (TypeError, ValueError):
+        pass
+    return np.array([cy.stiffness_at(float(x)) for x in lengths])
