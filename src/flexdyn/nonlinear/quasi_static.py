@@ -214,7 +214,9 @@ def lowest_frequency(system: Any, t: float) -> float:
     lam = np.zeros(system.n_con) if lam is None else lam
     zero = np.zeros(system.n_tan)
     system.impose(q, zero.copy(), zero.copy(), t)
-    _, _, K, G = system.static_linearisation(q, lam, t, 1.0)
+    # the soft first mode sits under stiff entries (~2e11 N/m on the forging machine): round-off
+    # in K moves it by ~1e-10; the numpy assembly keeps the frequency the study has reported
+    _, _, K, G = system.static_linearisation(q, lam, t, 1.0, compiled=False)
     try:
         w2, _ = constrained_modes(K, system.mass_free, G, 1)
     except SolverError as exc:

@@ -772,20 +772,26 @@ class System2D:
         r, g, K, _ = self.static_linearisation(q, lam, t, factor)
         return r, g, K
 
-    def static_linearisation(self, q: FloatArray, lam: FloatArray, t: float, factor: float
-                             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    def static_linearisation(self, q: FloatArray, lam: FloatArray, t: float, factor: float, *,
+                             compiled: bool = True) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """`static_residual` and the constraint Jacobian on the free DOFs (``None`` without
         constraints). The beam forces and their tangent come from the compiled `kernels2d` (the
-        formulas of `beam2d.internal_forces`; no rates at rest, so no material damping), the
-        constraint values, Jacobian and Hessian from one kernel call."""
+        formulas of `beam2d.internal_forces`; no rates at rest, so no material damping; with
+        ``compiled`` false from `beam2d` itself), the constraint values, Jacobian and Hessian from
+        one kernel call."""
         n, nf = self.n_tan, len(self.free)
-        F = np.zeros(n)
-        Kb = np.zeros((nf + 1, nf + 1))  # the last row and column collect the eliminated DOFs
-        if len(self.conn):
-            kernels2d.beam_forces(q, self.conn, self.L0, self.EA, self.GA, self.EI, F, q, 0.0)  # q: no rates read
-            kernels2d.beam_tangent(q, self.conn, self.L0, self.EA, self.GA, self.EI, self.free_map, Kb,
-                                   self._no_values, True, self._no_values, 0.0)
-        K = Kb[:nf, :nf]
+        if compiled:
+            F = np.zeros(n)
+            Kb = np.zeros((nf + 1, nf + 1))  # the last row and column collect the eliminated DOFs
+            if len(self.conn):
+                kernels2d.beam_forces(q, self.conn, self.L0, self.EA, self.GA, self.EI, F, q, 0.0)  # q: no rates read
+                kernels2d.beam_tangent(q, self.conn, self.L0, self.EA, self.GA, self.EI, self.free_map, Kb,
+                                       self._no_values, True, self._no_values, 0.0)
+            K = Kb[:nf, :nf]
+        else:
+            F, K_numpy, _ = self.internal_force(q, None, tangent=True)
+            assert K_numpy is not None
+            K = K_numpy
         if self.springs:
             Fs, Ks, _, _ = self.spring_forces(q, None, t, tangent=True)
             assert Ks is not None
