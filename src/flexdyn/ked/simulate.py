@@ -50,7 +50,7 @@ import bisect
 import dataclasses
 import time as _time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -66,6 +66,7 @@ from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
+from flexdyn.ked.linalg import cholesky_solves, lower_inverses, stacked
 from flexdyn.ked.options import KedOptions
 from flexdyn.ked.point_frames import AttachmentFrames, attachment_frames
 from flexdyn.ked.reactions import constraint_forces, split_reactions
@@ -89,14 +90,22 @@ __all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactio
 def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
     """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
     Ar = np.transpose(T, (0, 2, 1)) @ A @ T
-    return np.asarray(0.5 * (Ar + np.transpose(Ar, (0, 2, 1))))
+    Ar += np.transpose(Ar, (0, 2, 1))  # numpy copies the overlapping operand first
+    Ar *= 0.5  # the same bits as 0.5 * (Ar + Ar^T), without its two temporaries
+    return np.asarray(Ar)
+
+
+def _stack(states: list[StructureState], field: str) -> FloatArray:
+    """The states' ``field`` stacked: a view where they are consecutive views of one stack
+    (`flexdyn.ked.linalg.stacked`; a batch of `prepared_states` is), else a copy."""
+    return stacked([getattr(s, field) for s in states])
 
 
 def reduced_stiffness(states: list[StructureState]) -> FloatArray:
     """``T^T K T`` (symmetrised) of every state, (n_s, r, r): what `static_responses` and
     `natural_modes` both reduce (either takes it given, so an instant needing both reduces once;
     each instant's product is its own, whatever the batch)."""
-    return _reduce(np.stack([s.T for s in states]), np.stack([s.K for s in states]))
+    return _reduce(_stack(states, "T"), _stack(states, "K"))
 
 
 def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
@@ -111,22 +120,20 @@ def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
 
 def static_responses(states: list[StructureState], Kr: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` of
-    every state (batched Cholesky of ``T^T K T``, or of ``Kr``: their `reduced_stiffness`),
-    each (n_states, n_dof)."""
-    T = np.stack([s.T for s in states])
-    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
-    P, Pg, Pe = (np.stack([getattr(s, f) for s in states]) for f in ("P", "P_gravity", "P_external"))
-    rhs = np.stack([P, Pg, Pg + Pe], axis=2)  # (n_s, n, 3)
-    Lk = _cholesky(Kr, states)
-    y = np.linalg.solve(np.transpose(Lk, (0, 2, 1)), np.linalg.solve(Lk, np.transpose(T, (0, 2, 1)) @ rhs))
-    z = T @ y
+    every state (batched Cholesky of ``T^T K T``, or of ``Kr``: their `reduced_stiffness`, and
+    its triangular solves), each (n_states, n_dof)."""
+    T = _stack(states, "T")
+    Kr = _reduce(T, _stack(states, "K")) if Kr is None else Kr
+    P, Pg = _stack(states, "P"), _stack(states, "P_gravity")
+    rhs = np.stack([P, Pg, Pg + _stack(states, "P_external")], axis=2)  # (n_s, n, 3)
+    z = T @ cholesky_solves(_cholesky(Kr, states), np.transpose(T, (0, 2, 1)) @ rhs)
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
 def mass_factor_inverses(states: list[StructureState]) -> FloatArray:
-    """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``."""
-    T = np.stack([s.T for s in states])
-    return np.asarray(np.linalg.inv(_cholesky(_reduce(T, np.stack([s.M for s in states])), states)))
+    """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``
+    (triangular inverses: lower-triangular exactly)."""
+    return lower_inverses(_cholesky(_reduce(_stack(states, "T"), _stack(states, "M")), states))
 
 
 def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Linv: FloatArray | None = None
@@ -134,23 +141,32 @@ def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Li
     """Natural angular frequencies (rad/s) and mass-normalised modes (in the full coordinates) of
     every state: batched Cholesky of ``T^T M T`` and the standard symmetric eigenproblem of
     ``L^-1 (T^T K T) L^-T`` (``Kr``: the states' `reduced_stiffness`, ``Linv`` their
-    `mass_factor_inverses`, if known)."""
-    T = np.stack([s.T for s in states])
-    Kr = _reduce(T, np.stack([s.K for s in states])) if Kr is None else Kr
+    `mass_factor_inverses`, if known). Without ``Kr`` the problem is reduced by ``W = T L^-T``
+    at once, ``W^T K W``, and the modes are ``W V``: the same products in fewer operations
+    (no ``T^T K T``, one product less for the modes)."""
+    T = _stack(states, "T")
     Linv = mass_factor_inverses(states) if Linv is None else Linv
-    A = Linv @ Kr @ np.transpose(Linv, (0, 2, 1))
-    lam, V = np.linalg.eigh(0.5 * (A + np.transpose(A, (0, 2, 1))))
+    LinvT = np.transpose(Linv, (0, 2, 1))
+    if Kr is None:
+        W = T @ LinvT
+        A = _reduce(W, _stack(states, "K"))
+    else:
+        A = Linv @ Kr @ LinvT
+        A += np.transpose(A, (0, 2, 1))  # symmetrised in place (the bits of 0.5 * (A + A^T))
+        A *= 0.5
+    lam, V = np.linalg.eigh(A)
     if np.any(lam[:, 0] <= 0):
         bad = states[int(np.argmax(lam[:, 0] <= 0))].label
         raise SolverError(f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode")
-    phi = T @ (np.transpose(Linv, (0, 2, 1)) @ V)
+    phi = W @ V if Kr is None else T @ (LinvT @ V)
     omega = np.sqrt(np.clip(lam, 0.0, None))
     return [(omega[i], phi[i]) for i in range(len(states))]
 
 
 def static_responses_and_modes(states: list[StructureState]) -> tuple[FloatArray, FloatArray, FloatArray, list[tuple[FloatArray, FloatArray]]]:
-    """`static_responses` and `natural_modes` of every state."""
-    return (*static_responses(states), natural_modes(states))
+    """`static_responses` and `natural_modes` of every state (``T^T K T`` reduced once)."""
+    Kr = reduced_stiffness(states)
+    return (*static_responses(states, Kr), natural_modes(states, Kr))
 
 
 def mode_damping_ratios(damping: Damping, state: StructureState, modes: tuple[FloatArray, FloatArray]
@@ -251,17 +267,6 @@ def prepared_states(
     return stack.as_list()
 
 
-def _kept_or_computed(kept: list[FloatArray | None], states: list[StructureState],
-                      compute: Callable[[list[StructureState]], FloatArray]) -> FloatArray:
-    """``compute(states)`` stacked, taking each instant's ``kept`` value where there is one (each
-    instant's value is its own, whatever the batch: the same bits either way)."""
-    need = [st for st, k in zip(states, kept) if k is None]
-    if len(need) == len(states):
-        return compute(need)
-    fresh = iter(compute(need)) if need else iter(())
-    return np.stack([k if k is not None else next(fresh) for k in kept])
-
-
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
     """The prepared instants of ``key``'s structure with the geometric stiffness, where ``key``
     (``(flexible, frame, geometric, centrifugal, dashpots)`` of `_run`'s cache) is without it
@@ -355,6 +360,38 @@ class _States:
         return self.held[min(max(k, 0), len(self.held) - 1)]
 
 
+class ElasticFields(Mapping[str, FloatArray]):
+    """A run's full elastic fields (``"z"``, ``"zdot"``, ``"zddot"``, ``"z_static"``, each
+    (n_t, n_dof)): given, or made on first use by ``make`` (the run again with every DOF and the
+    rates: a self-check level computes its attachments' host DOFs only, `KedRun.hosts`)."""
+
+    def __init__(self, values: dict[str, FloatArray] | None = None,
+                 make: Callable[[], dict[str, FloatArray]] | None = None) -> None:
+        if (values is None) == (make is None):
+            raise ValueError("ElasticFields: give the values or how to make them, not both")
+        self._values, self._make = values, make
+
+    def _fields(self) -> dict[str, FloatArray]:
+        if self._values is None:
+            assert self._make is not None
+            self._values, self._make = self._make(), None
+        return self._values
+
+    @property
+    def made(self) -> bool:
+        """Whether the fields exist (given, or made since)."""
+        return self._values is not None
+
+    def __getitem__(self, name: str) -> FloatArray:
+        return self._fields()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._fields())
+
+    def __len__(self) -> int:
+        return len(self._fields())
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class KedRun:
     """Everything a KED run computed, before it is flattened into a `SimulationResult`.
@@ -369,14 +406,17 @@ class KedRun:
     fields into the named points' and the flexible cylinders' ends' displacements,
     `flexdyn.ked.point_frames`: shared by the runs on one structure and motion; ``None``: made on
     first use). ``z``, ``zdot``, ``zddot``, ``z_static``: the same in global axes, turned on first
-    use (a self-check run needs the points' displacements only).
+    use (a self-check run needs the points' displacements only). ``hosts``: ``"z"`` and
+    ``"z_static"`` at the DOFs ``host_rows`` alone (those of the ``frames``' attachments), what
+    a run that is not ``full`` computes (its ``elastic`` fields are then made again on first
+    use); ``end``: the full displacement and velocity at the last output time.
     """
 
     structure: InstantaneousStructure
     rigid: RigidMotion
     segment_times: FloatArray
     time: FloatArray
-    elastic: dict[str, FloatArray]
+    elastic: Mapping[str, FloatArray]
     omega: FloatArray
     options: dict[str, Any]
     stats: SolverStats
@@ -384,6 +424,9 @@ class KedRun:
     boundary: list[StructureState]
     reactions: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
     frames: AttachmentFrames | None = None
+    hosts: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
+    host_rows: NDArray[np.int64] | None = None
+    end: tuple[FloatArray, FloatArray] | None = None
     _global: dict[str, FloatArray] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
     #: the attachments' displacements (`attachment_deviations`) per field, and the frames if made here
     _attached: dict[str, Any] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
@@ -436,7 +479,7 @@ def run_ked(
     o = options if options is not None else KedOptions()
     case_obj = case if isinstance(case, LoadCase) else mechanism.case(case)
     return _run(mechanism, case_obj, o, rigid=rigid, n_segments=o.n_segments, n_modes=o.n_modes, reactions=o.reactions,
-                cache=cache, progress=progress)
+                cache=cache, progress=progress, full=True)
 
 
 def _run(
@@ -450,9 +493,12 @@ def _run(
     reactions: bool,
     cache: dict[str, Any] | None,
     progress: bool,
+    full: bool,
 ) -> KedRun:
     """`run_ked` with the segments, the modes kept and the joint forces given apart from the
-    options (the self-check varies them; ``o`` is validated once, when it is made)."""
+    options (the self-check varies them; ``o`` is validated once, when it is made). Not ``full``:
+    the elastic displacements of the attachments' host DOFs alone (`KedRun.hosts`, what the
+    self-check compares), the full fields made again on first use."""
     start = _time.perf_counter()
     flexible, solver, initial_state, split, load, hold = o.flexible, o.solver, o.initial_state, o.split, o.load, o.hold
     frame, geometric, centrifugal, mode_cutoff = o.frame, o.geometric, o.centrifugal, o.mode_cutoff
@@ -482,6 +528,7 @@ def _run(
     cached_motion: RigidMotion | None = cache.get("rigid")
     if cached_motion is not rigid:
         cache["rigid"], cache["instants"], cache["frames"] = rigid, {}, {}
+        cache["jumps"] = acceleration_jumps(rigid.qdd)  # a property of the motion: once for all its runs
     frames = cache.setdefault("frames", {})
     if (case_obj.name, flex_key) not in frames:
         frames[(case_obj.name, flex_key)] = attachment_frames(structure, rigid.q, output_attachments(structure))
@@ -496,7 +543,7 @@ def _run(
         n_seg = int(n_segments)
     if n_seg < 1:
         raise ModelError(f"KED: n_segments = {n_segments!r} must be at least 1")
-    jumps = acceleration_jumps(rigid.qdd)
+    jumps = cache["jumps"] if "jumps" in cache else acceleration_jumps(rigid.qdd)
     seg_t, uniform_mid, is_jump = segment_times(grid, n_seg, jumps)
     bar = None
     if progress:
@@ -521,24 +568,27 @@ def _run(
 
         def fill(times: FloatArray, what: str) -> None:  # the static responses or the modes where missing
             missing = [float(t) for t in times if what not in known[float(t)]]
-            if missing:
+            if not missing:
+                return
+            if what == "static":
                 sts = [known[t]["state"] for t in missing]
                 # T^T K T once per instant: the static responses leave it for the modes
-                Kr = _kept_or_computed([known[t].get("Kr") for t in missing], sts, reduced_stiffness)
-                if what == "static":
-                    values: list[Any] = list(zip(*static_responses(sts, Kr)))
-                else:
-                    # the seed's structure has the geometric one's M and T: its mass factors too
-                    Linv = _kept_or_computed([twin.get(t, {}).get("Linv") for t in missing], sts, mass_factor_inverses)
-                    values = natural_modes(sts, Kr, Linv)
-                for i, (t, v) in enumerate(zip(missing, values)):
-                    known[t][what] = v
-                    if what == "static" and "modes" not in known[t]:
+                Kr = reduced_stiffness(sts)
+                for i, (t, v) in enumerate(zip(missing, zip(*static_responses(sts, Kr)))):
+                    known[t]["static"] = v
+                    if "modes" not in known[t]:
                         known[t]["Kr"] = Kr[i]
-                    else:
-                        known[t].pop("Kr", None)
-                    if what == "modes" and geometric:
-                        known[t]["Linv"] = Linv[i]
+                return
+            # the instants with their T^T K T left reduce by it, the others by T L^-T
+            # (`natural_modes`); the mass factors are not kept for the structure without the
+            # geometric stiffness (same M and T): recomputing them costs less than the first
+            # touch of the pages that would keep them (docs/decisions.md)
+            with_Kr = [t for t in missing if "Kr" in known[t]]
+            for group, reduced in ((with_Kr, True), ([t for t in missing if "Kr" not in known[t]], False)):
+                if group:
+                    Kr_kept = stacked([known[t].pop("Kr") for t in group]) if reduced else None
+                    for t, mode in zip(group, natural_modes([known[t]["state"] for t in group], Kr_kept)):
+                        known[t]["modes"] = mode
 
         # the static responses are needed at the boundaries (loads, split), the modes where the
         # matrices are held, at both ends of a jump interval, at the boundaries of a damped split
@@ -594,10 +644,15 @@ def _run(
     last_row = np.searchsorted(grid, seg_t, side="right") - 1
 
     n = structure.n_dof
-    z = np.zeros((n_t, n))
-    zdot = np.zeros((n_t, n))  # fresh zero pages (zeros_like would write every entry once more)
-    zddot = np.zeros((n_t, n))
-    z_static = np.zeros((n_t, n))
+    # a self-check level needs the displacements of its attachments' host DOFs only (`hosts`):
+    # the full fields are then made again on first use (`ElasticFields`)
+    rows = None if full else np.unique(frames[(case_obj.name, flex_key)].dofs)
+    n_out = n if rows is None else len(rows)
+    z = np.zeros((n_t, n_out))
+    zdot = np.zeros((n_t, n if rows is None else 0))  # fresh zero pages (zeros_like would write every entry once more)
+    zddot = np.zeros_like(zdot)
+    z_static = np.zeros((n_t, n_out))
+    z_grav_out = z_grav if rows is None else z_grav[:, rows]
     omegas: list[FloatArray] = []
     steps = eig = fac = 0
     if state_file is not None:  # a given elastic state (flexdyn.ked.given_state)
@@ -651,11 +706,12 @@ def _run(
                                     damping=zetas[p1]),
                 ],
             )
-            response = integrate(seq, seq.times, z_now, v_now, solver=solver, t_eval=out_t, load="constant", **opts)
+            response = integrate(seq, seq.times, z_now, v_now, solver=solver, t_eval=out_t, load="constant", rows=rows,
+                                 **opts)
             z[sl], zdot[sl], zddot[sl] = response.z, response.zdot, response.zddot
-            z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
+            z_now, v_now = response.end[0].copy(), response.end[1].copy()
             frac = np.array([0.0, 1.0])
-            z_static[sl] = z_grav[p0] + frac[:, None] * (z_grav[p1] - z_grav[p0])
+            z_static[sl] = z_grav_out[p0] + frac[:, None] * (z_grav_out[p1] - z_grav_out[p0])
             omegas.append(response.omega[1:])
             steps += response.stats.steps
             eig += response.stats.eigensolves
@@ -711,25 +767,31 @@ def _run(
             def callback(done: int, total: int) -> None:
                 bar.update(1)
         response = integrate(
-            _States(times_p, b_mats, h_mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, hold="midpoint", progress=callback, **opts
+            _States(times_p, b_mats, h_mats), times_p, w0, wv0, solver=solver, t_eval=out_t, load=load, hold="midpoint",
+            progress=callback, rows=rows, **opts
         )
         # z = z_s + w: z_s written straight into the outputs (the sample before the piece may
         # be its first: every row of the piece is overwritten), w added in place
-        outputs = (z[sl], zdot[sl], zddot[sl])
+        outputs = (z[sl], zdot[sl], zddot[sl]) if rows is None else (z[sl],)
+        z_now, v_now = response.end[0].copy(), response.end[1].copy()
         if use_split:
-            cubic_samples(spline.x, spline.c, out_t, derivatives=2, out=outputs)
+            c_out = spline.c if rows is None else spline.c[:, :, rows]
+            cubic_samples(spline.x, c_out, out_t, derivatives=len(outputs) - 1, out=outputs)
+            # the next piece starts from the whole z = z_s + w at this piece's last sample
+            at_end, rate_end = cubic_samples(spline.x, spline.c, out_t[-1:], derivatives=1)
+            z_now += at_end[0]
+            v_now += rate_end[0]
         else:
             for part in outputs:
                 part[...] = 0.0
         for part, w_part in zip(outputs, (response.z, response.zdot, response.zddot)):
             part += w_part
-        z_now, v_now = z[sl][-1].copy(), zdot[sl][-1].copy()
         if p1 - p0 >= 2:
-            sag = CubicSpline(times_p, z_grav[p0 : p1 + 1], axis=0)
+            sag = CubicSpline(times_p, z_grav_out[p0 : p1 + 1], axis=0)
             cubic_samples(sag.x, sag.c, out_t, out=(z_static[sl],))
         else:
             frac = (out_t - times_p[0]) / (times_p[-1] - times_p[0])
-            z_static[sl] = z_grav[p0] + frac[:, None] * (z_grav[p1] - z_grav[p0])
+            z_static[sl] = z_grav_out[p0] + frac[:, None] * (z_grav_out[p1] - z_grav_out[p0])
         omegas.append(response.omega)
         steps += response.stats.steps
         eig += response.stats.eigensolves
@@ -741,6 +803,15 @@ def _run(
     if bar is not None:
         bar.close()
     omega = np.vstack(omegas)
+    if rows is None:
+        elastic = ElasticFields({"z": z, "zdot": zdot, "zddot": zddot, "z_static": z_static})
+        hosts: dict[str, FloatArray] = {}
+    else:
+        def again() -> dict[str, FloatArray]:  # the same run with every DOF and the rates
+            return dict(_run(mechanism, case_obj, o, rigid=rigid, n_segments=n_seg, n_modes=n_modes, reactions=False,
+                             cache=cache, progress=False, full=True).elastic)
+
+        elastic, hosts = ElasticFields(make=again), {"z": z, "z_static": z_static}
     stats = SolverStats(
         steps=steps,
         factorizations=fac + len(seg_t),
@@ -758,7 +829,10 @@ def _run(
         rigid=rigid,
         segment_times=seg_t,
         time=grid,
-        elastic={"z": z, "zdot": zdot, "zddot": zddot, "z_static": z_static},
+        elastic=elastic,
+        hosts=hosts,
+        host_rows=rows,
+        end=(z_now, v_now),
         omega=omega,
         options={
             "flexible": list(structure.flexible_members + structure.flexible_cylinders),
@@ -845,11 +919,14 @@ def attachment_deviations(run: KedRun, field: str = "z") -> tuple[AttachmentFram
     frames = _frames_of(run)
     key = f"field:{field}"
     if key not in run._attached:
+        corotated = run.options["frame"] == "co-rotated"
         if field in run._global:
-            values, turn = run._global[field], False
+            run._attached[key] = frames.displacements(run._global[field], False)
+        elif field in run.hosts and run.host_rows is not None:
+            columns = np.searchsorted(run.host_rows, frames.dofs)
+            run._attached[key] = frames.displacements(run.hosts[field], corotated, columns=columns)
         else:
-            values, turn = run.elastic[field], run.options["frame"] == "co-rotated"
-        run._attached[key] = frames.displacements(values, turn)
+            run._attached[key] = frames.displacements(run.elastic[field], corotated)
     out: FloatArray = run._attached[key]
     return frames, out
 
@@ -954,10 +1031,17 @@ def to_result(run: KedRun, *, field_every: int = 1, fields: bool = True) -> Simu
 
 
 def _last_in_global_axes(run: KedRun, name: str) -> FloatArray:
-    """``run``'s field ``name`` at its last output instant, in global axes (the last row only)."""
-    if name in run._global or run.options["frame"] != "co-rotated":
-        return run._in_global_axes(name)[-1]
-    return to_global(run.structure, run.rigid.q[-1:], run.elastic[name][-1:])[0]
+    """``run``'s ``"z"`` or ``"zdot"`` at its last output instant, in global axes (the last row
+    only: `KedRun.end` where the run has it)."""
+    if name in run._global:
+        return run._global[name][-1]
+    if run.end is not None:
+        last = run.end[0] if name == "z" else run.end[1]
+    else:
+        last = run.elastic[name][-1]
+    if run.options["frame"] != "co-rotated":
+        return last
+    return to_global(run.structure, run.rigid.q[-1:], last[None])[0]
 
 
 def point_deviations(run: KedRun, field: str = "z") -> dict[str, FloatArray]:
@@ -1028,7 +1112,7 @@ def run_ked_checked(
     def run_at(n: int) -> KedRun:
         nonlocal n_dof
         out = _run(mechanism, case_obj, o, rigid=rigid, n_segments=n, n_modes=n_modes, reactions=False,
-                   cache=shared, progress=progress)
+                   cache=shared, progress=progress, full=False)
         n_dof = out.structure.n_dof
         return out
 
