@@ -60,10 +60,15 @@ def _check_batch_against_single_instants(structure, rigid, idx, scales=None) -> 
         one = structure.state(
             rigid.q[k], rigid.qd[k], rigid.qdd[k], float(rigid.time[k]), force_scale=None if scales is None else scales[i]
         )
-        for key in ("M", "K", "T", "P", "P_gravity", "P_external", "cylinder_stiffness"):
+        for key in ("M", "K", "P", "P_gravity", "P_external", "cylinder_stiffness"):
             a, b = getattr(batch[i], key), getattr(one, key)
             assert a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-13 * max(1.0, float(np.abs(b).max(initial=0.0)))), key
+        # T is any orthonormal basis of the null space (null_space_stack), and the space's zero
+        # singular values are degenerate: an ulp between the batched and the single sines turns
+        # the basis freely. The space itself is what must agree: its projectors to round-off
+        # (1e-12: eps over the constraints' rank gap, many orders above round-off).
         T = batch[i].T
+        assert T.shape == one.T.shape and np.allclose(T @ T.T, one.T @ one.T.T, rtol=0, atol=1e-12), "T"
         assert np.allclose(T.T @ T, np.eye(T.shape[1]), atol=1e-12)
         N = sla.null_space(C[i], rcond=1e-10)
         assert N.shape == T.shape and np.allclose(T @ T.T, N @ N.T, atol=1e-10)
