@@ -93,3 +93,28 @@ def test_the_forging_structures_constraints() -> None:
         T = null_space_stack(C, s.n_dof, rigid.time[rows], mech.name)
         rank = s.n_dof - _full_svd_basis(C).shape[2]
         _check(C, T, rank)
+
+
+def test_the_qr_certifies_full_rank_and_refuses_a_redundant_row() -> None:
+    """The compiled Householder path is taken only where full rank is certain: certified for
+    independent rows, refused (the SVD decides) for a row that repeats a combination of others."""
+    from flexdyn.ked.constraints import _householder_null_spaces
+
+    rng = np.random.default_rng(9)
+    C = rng.standard_normal((3, 4, 9))
+    T = np.empty((3, 9, 5))
+    certain = np.empty(3, dtype=np.bool_)
+    _householder_null_spaces(C, T, certain)
+    assert certain.all()
+    assert np.max(np.abs(C @ T)) <= 10 * np.sqrt(9) * EPS * np.max(np.abs(C))
+    C[1, 3] = C[1, 0] + C[1, 2]
+    _householder_null_spaces(C, T, certain)
+    assert certain.tolist() == [True, False, True]
+
+
+def test_more_rows_than_touched_dofs() -> None:
+    """Three rows on two touched DOFs (rank 2): both are held, the other DOFs stay free."""
+    C = np.zeros((2, 3, 5))
+    C[:, 0, 1], C[:, 1, 3], C[:, 2, 1], C[:, 2, 3] = 1.0, 2.0, 1.0, -1.0
+    T = null_space_stack(C, 5, np.zeros(2), "test")
+    _check(C, T, 2)

@@ -1,7 +1,7 @@
 """Constraint matrices of the instantaneous structure and their null spaces, batched over time.
 
 The constraints ``C z = 0`` are eliminated, ``z = T y``, with ``T`` an orthonormal basis of the
-null space of ``C`` (SVD of ``C^T``, stacked over the instants: for these small dense structures
+null space of ``C`` (QR or SVD of ``C^T``, stacked over the instants: for these small dense structures
 much faster than the sparse slave/master elimination of `flexdyn.fem.assembly.constraint_map`;
 the basis need not be the same from one instant to the next, because the integrators carry the
 state in the full coordinates).
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -20,7 +21,7 @@ from flexdyn.ked.attachments import axial_rows
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-__all__ = ["Joints", "block_index", "constraint_rows", "null_space_bases", "null_space_stack", "scatter_add"]
+__all__ = ["Joints", "block_index", "constraint_rows", "null_space_bases", "null_space_stack", "scatter_add", "unheld_dofs"]
 
 
 class Joints(Protocol):
@@ -100,33 +101,130 @@ def null_space_stack(C: FloatArray, n: int, times: FloatArray, name: str) -> Flo
     at the first offending time).
 
     The joints touch few DOFs (17 of the forging structure's 57): a DOF whose column of ``C`` is
-    zero at every instant is free, its unit vector in every null space. So the SVD is of the
-    touched columns alone (the same singular values: the other columns are zero, so the rank
-    decision is the full SVD's), and ``T`` is those unit vectors plus the touched columns' null
-    space embedded; any orthonormal basis of the null space serves (the integrators carry the
-    state in the full coordinates, and every output is invariant to the basis within it)."""
+    zero at every instant is free, its unit vector in every null space (`unheld_dofs`: they are
+    T's first columns, in that order; the solves use it). So only the touched
+    columns are factored (the other columns are zero: the same singular values), and ``T`` is
+    those unit vectors plus the touched columns' null space embedded; any orthonormal basis of
+    the null space serves (the integrators carry the state in the full coordinates, and every
+    output is invariant to the basis within it). The touched columns' null space is the
+    Householder QR's (`_householder_null_spaces`) where the full rank of every instant's rows is
+    certain by a bound at the SVD's threshold; otherwise (a redundant joint, a near-singular
+    configuration) the SVD's, with its rank decision."""
     ns = len(C)
     if C.shape[1] == 0:
         return np.broadcast_to(np.eye(n), (ns, n, n)).copy()
-    used = np.any(C != 0, axis=(0, 1))
-    touched, free = np.flatnonzero(used), np.flatnonzero(~used)
+    free = unheld_dofs(C)
+    touched = np.setdiff1d(np.arange(n), free)
+    r0 = 0
+    sub = np.zeros((ns, len(touched), 0))
     if len(touched):
-        U, S, _ = np.linalg.svd(np.transpose(C[:, :, touched], (0, 2, 1)), full_matrices=True)
-        ranks = np.sum(S > 1e-10 * S[:, :1], axis=1)
-    else:  # all rows zero: nothing is held
-        U, ranks = np.zeros((ns, 0, 0)), np.zeros(ns, dtype=np.int64)
-    if np.any(ranks != ranks[0]) or ranks[0] >= n:
-        bad = int(np.flatnonzero(ranks != ranks[0])[0]) if np.any(ranks != ranks[0]) else 0
-        raise SolverError(
-            f"instantaneous structure of '{name}': the constraints change rank "
-            f"({int(ranks[0])} -> {int(ranks[bad])}) or leave no free DOF: a singular configuration",
-            time=float(times[bad]),
-        )
-    r0 = int(ranks[0])
+        Ct = np.ascontiguousarray(C[:, :, touched])
+        m = C.shape[1]
+        if m < len(touched):  # Householder QR of the touched columns' C^T, where its full rank is certain
+            sub = np.empty((ns, len(touched), len(touched) - m))
+            certain = np.empty(ns, dtype=np.bool_)
+            _householder_null_spaces(Ct, sub, certain)
+            r0 = m
+        if m >= len(touched) or not bool(np.all(certain)):  # rank deficient or too near it to be sure: the SVD decides
+            U, S, _ = np.linalg.svd(np.transpose(Ct, (0, 2, 1)), full_matrices=True)
+            ranks = np.sum(S > 1e-10 * S[:, :1], axis=1)
+            if np.any(ranks != ranks[0]) or ranks[0] >= n:
+                bad = int(np.flatnonzero(ranks != ranks[0])[0]) if np.any(ranks != ranks[0]) else 0
+                raise SolverError(
+                    f"instantaneous structure of '{name}': the constraints change rank "
+                    f"({int(ranks[0])} -> {int(ranks[bad])}) or leave no free DOF: a singular configuration",
+                    time=float(times[bad]),
+                )
+            r0 = int(ranks[0])
+            sub = U[:, :, r0:]
     T = np.zeros((ns, n, n - r0))
     T[:, free, np.arange(len(free))] = 1.0
-    T[:, touched, len(free):] = U[:, :, r0:]
+    T[:, touched, len(free):] = sub
     return T
+
+
+def unheld_dofs(C: FloatArray) -> IntArray:
+    """The DOFs no row of the stacked ``C`` (n_s, rows, n) touches at any instant, ascending:
+    `null_space_stack` makes their unit vectors the first columns of every ``T``, in this order."""
+    return np.flatnonzero(~np.any(C != 0, axis=(0, 1)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _householder_null_spaces(C: FloatArray, T: FloatArray, certain: NDArray[np.bool_]) -> None:  # pragma: no cover (compiled)
+    """For each ``C[k]`` (m, n), m < n: ``T[k]`` (n, n - m) the last columns of the complete ``Q``
+    of the Householder QR ``C[k]^T = Q R``, an orthonormal basis of the null space of ``C[k]``
+    if its rank is m; ``certain[k]``: that rank is m beyond doubt, ``1 / ||R^-1||_F > 1e-10 ||R||_F``
+    (``sigma_min >= 1 / ||R^-1||_F`` and ``sigma_max <= ||R||_F``, the singular values of ``C^T``
+    those of ``R``: so the SVD's rule, ``sigma_min > 1e-10 sigma_max``, holds too)."""
+    ns, m, n = C.shape
+    r = n - m
+    A = np.empty((n, m))
+    tau = np.empty(m)
+    w = np.empty(r)
+    Rinv = np.zeros((m, m))
+    for k in range(ns):
+        for i in range(n):
+            for j in range(m):
+                A[i, j] = C[k, j, i]
+        for j in range(m):  # reflector j: H = I - tau v v^T, v = (1, A[j+1:, j]), zeroes A[j+1:, j]
+            alpha = A[j, j]
+            xn = 0.0
+            for i in range(j + 1, n):
+                xn += A[i, j] * A[i, j]
+            if xn == 0.0:
+                tau[j] = 0.0
+                continue
+            beta = -np.copysign(np.sqrt(alpha * alpha + xn), alpha)
+            tau[j] = (beta - alpha) / beta
+            scale = 1.0 / (alpha - beta)
+            for i in range(j + 1, n):
+                A[i, j] *= scale
+            A[j, j] = beta
+            for c in range(j + 1, m):
+                s = A[j, c]
+                for i in range(j + 1, n):
+                    s += A[i, j] * A[i, c]
+                s *= tau[j]
+                A[j, c] -= s
+                for i in range(j + 1, n):
+                    A[i, c] -= s * A[i, j]
+        Tk = T[k]  # Q [0; I] = H_0 ... H_{m-1} [0; I]
+        for i in range(n):
+            for c in range(r):
+                Tk[i, c] = 0.0
+        for c in range(r):
+            Tk[m + c, c] = 1.0
+        for j in range(m - 1, -1, -1):
+            if tau[j] == 0.0:
+                continue
+            for c in range(r):
+                w[c] = Tk[j, c]
+            for i in range(j + 1, n):
+                for c in range(r):
+                    w[c] += A[i, j] * Tk[i, c]
+            for c in range(r):
+                w[c] *= tau[j]
+                Tk[j, c] -= w[c]
+            for i in range(j + 1, n):
+                for c in range(r):
+                    Tk[i, c] -= A[i, j] * w[c]
+        norm_r = 0.0
+        for i in range(m):
+            for j in range(i, m):
+                norm_r += A[i, j] * A[i, j]
+        norm_inv = 0.0
+        ok = True
+        for j in range(m):  # column j of R^-1, back substitution
+            if A[j, j] == 0.0:
+                ok = False
+                break
+            for i in range(j, -1, -1):
+                s = 1.0 if i == j else 0.0
+                for l in range(i + 1, j + 1):
+                    s -= A[i, l] * Rinv[l, j]
+                Rinv[i, j] = s / A[i, i]
+                norm_inv += Rinv[i, j] * Rinv[i, j]
+        certain[k] = ok and np.isfinite(norm_inv) and 1.0 / np.sqrt(norm_inv) > 1e-10 * np.sqrt(norm_r)
 
 
 def block_index(hosts: IntArray, n: int) -> tuple[IntArray, NDArray[np.bool_]]:

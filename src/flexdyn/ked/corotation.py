@@ -16,6 +16,11 @@ from one segment to the next and only the couplings between bodies (pins, slider
 whose directions turn) change with the motion. ``R`` is orthogonal, so ``R^T M R``,
 ``R^T K R`` keep their spectra and ``R^T T`` stays an orthonormal constraint basis.
 
+KED's preparation assembles the co-rotated structure in body axes from the start
+(`flexdyn.ked.structure.InstantaneousStructure.stacked_states` with ``frame="co-rotated"``:
+the members' ``K0`` and the one mass matrix as they are, only rows and vectors turned);
+`rotate_stack` turns a global stack (the formula it replaced: the tests compare the two).
+
 What this neglects, like the global-axes form: the Coriolis and transport terms of the moving
 frame (``2 Omega x z_c'``, ``Omega' x z_c``); the centrifugal term ``-Omega^2 z_c`` is added
 by `flexdyn.ked.geometric` with the geometric stiffness.
@@ -28,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.ked.structure import InstantaneousStructure, StackedStates, StructureState
+from flexdyn.ked.triples import rotate_triples
 
 FloatArray = NDArray[np.float64]
 
@@ -36,29 +42,12 @@ __all__ = ["triple_bodies", "triple_angles", "rotate_states", "rotate_stack", "r
 
 def triple_bodies(structure: InstantaneousStructure) -> NDArray[np.int64]:
     """Body index owning each DOF triple ``(u, v, theta)``, shape (n_dof // 3,)."""
-    owner = np.zeros(structure.n_dof // 3, dtype=np.int64)
-    owner[structure.node_dof // 3] = structure.node_body
-    owner[structure.rigid_dof // 3] = structure.rigid_body
-    return owner
+    return structure.triple_bodies()
 
 
 def triple_angles(structure: InstantaneousStructure, q: FloatArray) -> FloatArray:
     """Angle of each DOF triple's body at configurations ``q`` (n_s, 3 n_bodies): (n_s, n_triples) rad."""
-    return np.asarray(q[:, 3 * triple_bodies(structure) + 2])
-
-
-def rotate_triples(v: FloatArray, angles: FloatArray, *, inverse: bool = False) -> FloatArray:
-    """``R v`` (body -> global) or ``R^T v`` (``inverse``) of every DOF triple ``(u, v, theta)``:
-    ``v`` (n_s, 3 n_tr), ``angles`` (n_s, n_tr) rad. Elementwise (no 3x3 blocks are formed)."""
-    vb = v.reshape(v.shape[0], -1, 3)
-    c, s = np.cos(angles), np.sin(angles)
-    if inverse:
-        s = -s
-    out = np.empty_like(vb)
-    out[..., 0] = c * vb[..., 0] - s * vb[..., 1]
-    out[..., 1] = s * vb[..., 0] + c * vb[..., 1]
-    out[..., 2] = vb[..., 2]
-    return out.reshape(v.shape)
+    return structure.triple_angles(q)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -156,7 +145,7 @@ def rotate_stack(structure: InstantaneousStructure, stack: StackedStates, q: Flo
         return rotate_triples(v, ang, inverse=True)
 
     return StackedStates(
-        M=_turned(stack.M, c, s), K=_turned(stack.K, c, s), T=_to_body_axes(stack.T, c, s),
+        M=_turned(np.broadcast_to(stack.M, stack.K.shape), c, s), K=_turned(stack.K, c, s), T=_to_body_axes(stack.T, c, s),
         P=back(stack.P), P_gravity=back(stack.P_gravity), P_external=back(stack.P_external),
         cylinder_stiffness=stack.cylinder_stiffness, labels=stack.labels, C=None if stack.C is None else _turned(stack.C, c, s),
     )

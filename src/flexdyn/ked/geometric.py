@@ -36,10 +36,12 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from flexdyn.errors import SolverError
 from flexdyn.fem.frame2d import geometric_stiffness, transformation
 from flexdyn.ked.corotation import triple_bodies
 from flexdyn.ked.section_forces import element_section_forces
-from flexdyn.ked.structure import InstantaneousStructure, StructureState
+from flexdyn.ked.structure import Frame, InstantaneousStructure, StructureState
+from flexdyn.ked.triples import rotate_triples
 from flexdyn.rigid.simulate import RigidMotion
 
 FloatArray = NDArray[np.float64]
@@ -52,12 +54,79 @@ def quasi_static(states: list[StructureState]) -> FloatArray:
     return quasi_static_stacked(np.stack([s.K for s in states]), np.stack([s.T for s in states]), np.stack([s.P for s in states]))
 
 
-def quasi_static_stacked(K: FloatArray, T: FloatArray, P: FloatArray) -> FloatArray:
-    """`quasi_static` of stacked ``K`` (n_s, n, n), ``T`` (n_s, n, r), ``P`` (n_s, n)."""
-    Tt = np.transpose(T, (0, 2, 1))
-    Kr = Tt @ K @ T
-    rhs = np.einsum("sji,sj->si", T, P)
-    return np.asarray(np.einsum("sij,sj->si", T, np.linalg.solve(Kr, rhs[:, :, None])[:, :, 0]))
+def quasi_static_stacked(K: FloatArray, T: FloatArray, P: FloatArray, free_dofs: NDArray[np.int64] | None = None) -> FloatArray:
+    """`quasi_static` of stacked ``K`` (n_s, n, n), ``T`` (n_s, n, r), ``P`` (n_s, n): Cholesky of
+    each ``T^T K T`` (the elastic stiffness on the admissible space is positive definite).
+    ``free_dofs``: the DOFs whose unit vectors are T's first columns (`StructureState.free_dofs`):
+    their part of ``T^T K T`` is gathered from ``K``, the rest is products with T's other
+    columns on the held DOFs alone."""
+    n = K.shape[1]
+    free = np.zeros(0, dtype=np.int64) if free_dofs is None else np.asarray(free_dofs, dtype=np.int64)
+    held = np.setdiff1d(np.arange(n), free)
+    z = np.empty(P.shape)
+    try:
+        _quasi_static(np.ascontiguousarray(K, dtype=np.float64), np.ascontiguousarray(T, dtype=np.float64),
+                      np.ascontiguousarray(P, dtype=np.float64), free, held, z)
+    except np.linalg.LinAlgError as exc:
+        raise SolverError("the instantaneous structure's stiffness T^T K T is not positive definite: "
+                          "a free (mechanism) mode") from exc
+    return z
+
+
+@numba.njit(cache=True, nogil=True)
+def _quasi_static(K: FloatArray, T: FloatArray, P: FloatArray, free: NDArray[np.int64], held: NDArray[np.int64],
+                  z: FloatArray) -> None:  # pragma: no cover (compiled)
+    """``z[k] = T_k (T_k^T K_k T_k)^-1 T_k^T P_k`` with ``T_k = [E_free, E_held U_k]`` (``E`` the
+    unit columns of those DOFs): ``T^T K T = [[K_ff, K_fh U], [U^T K_hf, U^T K_hh U]]``, its
+    Cholesky ``L L^T`` (the lower triangle), forward and back substitution."""
+    ns, n, r = T.shape
+    nf, nh = len(free), len(held)
+    rh = r - nf
+    A = np.empty((r, r))
+    U = np.empty((nh, rh))
+    Kh = np.empty((nh, nh))
+    Kfh = np.empty((nf, nh))
+    b = np.empty(r)
+    for k in range(ns):
+        Kk, Tk, Pk = K[k], T[k], P[k]
+        for i in range(nh):
+            for c in range(rh):
+                U[i, c] = Tk[held[i], nf + c]
+            for j in range(nh):
+                Kh[i, j] = Kk[held[i], held[j]]
+        for i in range(nf):
+            for j in range(nf):
+                A[i, j] = Kk[free[i], free[j]]
+            for j in range(nh):
+                Kfh[i, j] = Kk[free[i], held[j]]
+        A[:nf, nf:] = Kfh @ U
+        A[nf:, :nf] = A[:nf, nf:].T
+        A[nf:, nf:] = U.T @ (Kh @ U)
+        L = np.linalg.cholesky(A)
+        for i in range(nf):
+            b[i] = Pk[free[i]]
+        for c in range(rh):
+            acc = 0.0
+            for i in range(nh):
+                acc += U[i, c] * Pk[held[i]]
+            b[nf + c] = acc
+        for i in range(r):  # L y = b, in place
+            acc = b[i]
+            for j in range(i):
+                acc -= L[i, j] * b[j]
+            b[i] = acc / L[i, i]
+        for i in range(r - 1, -1, -1):  # L^T y = b, in place
+            acc = b[i]
+            for j in range(i + 1, r):
+                acc -= L[j, i] * b[j]
+            b[i] = acc / L[i, i]
+        for i in range(nf):
+            z[k, free[i]] = b[i]
+        for i in range(nh):
+            acc = 0.0
+            for c in range(rh):
+                acc += U[i, c] * b[nf + c]
+            z[k, held[i]] = acc
 
 
 def element_axial_forces(structure: InstantaneousStructure, q: FloatArray, z: FloatArray) -> FloatArray:
@@ -96,34 +165,73 @@ def _offset_terms(structure: InstantaneousStructure, K: FloatArray, G: FloatArra
         Kf[:, f] += values[:, j]
 
 
+def _unit_element_blocks(structure: InstantaneousStructure) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
+    """The members' geometric stiffness per unit axial force in body axes, made once: a member
+    turns rigidly, so each element's direction in its member's axes and its length are constant,
+    and ``K_G(N) = N K_G(1)``. Returned on the upper triangle (``i <= j``) of the flat (n, n)
+    positions the elements touch: those positions, their mirrors ``j * n + i`` and the
+    weights (n_el, n_positions), so that ``K_flat[:, positions] += N @ weights``."""
+    s = structure
+    if "geometric_unit" not in s._constant:
+        n = s.n_dof
+        d = s.node_local[s.el_nodes[:, 1]] - s.node_local[s.el_nodes[:, 0]]
+        L = np.linalg.norm(d, axis=1)
+        Tr = transformation(d[:, 0] / L, d[:, 1] / L)
+        U = np.transpose(Tr, (0, 2, 1)) @ geometric_stiffness(np.ones(len(L)), L) @ Tr
+        U = 0.5 * (U + np.transpose(U, (0, 2, 1)))
+        ii = np.repeat(s._el_dofs[:, :, None], 6, axis=2)
+        jj = np.repeat(s._el_dofs[:, None, :], 6, axis=1)
+        up = ii <= jj
+        element = np.broadcast_to(np.arange(len(L))[:, None, None], ii.shape)[up]
+        positions, where = np.unique((ii * n + jj)[up], return_inverse=True)
+        weights = np.zeros((len(L), len(positions)))
+        np.add.at(weights, (element, where), U[up])
+        s._constant["geometric_unit"] = (positions, (positions % n) * n + positions // n, weights)
+    value: tuple[NDArray[np.int64], NDArray[np.int64], FloatArray] = s._constant["geometric_unit"]
+    return value
+
+
 def geometric_stiffness_along(
     structure: InstantaneousStructure,
     rigid: RigidMotion,
     rows: NDArray[np.int64],
     z_static: FloatArray,
     force_scales: FloatArray | None = None,
+    frame: Frame = "global",
 ) -> FloatArray:
-    """Geometric stiffness (n_s, n_dof, n_dof), global axes, at the rigid grid samples ``rows``.
+    """Geometric stiffness (n_s, n_dof, n_dof) in ``frame`` at the rigid grid samples ``rows``.
 
     ``z_static`` (n_s, n_dof): the quasi-static response ``K^-1 P`` at those samples (global
     axes), for the members' axial forces; ``force_scales`` (n_s, n_forces) the external forces'
-    signals there.
+    signals there. Co-rotated (each triple's ``(u, v)`` in its body's axes): the members' blocks
+    are ``N`` times constant ones (`_unit_element_blocks`), the cylinders' rows turned, the
+    offsets' terms (on rotations alone) as they are; symmetric as assembled.
     """
     s = structure
     q, qd, qdd = rigid.q[rows], rigid.qd[rows], rigid.qdd[rows]
     ns, n = len(rows), s.n_dof
+    body_axes = frame == "co-rotated"
     K = np.zeros((ns, n, n))
     # members: consistent geometric stiffness of each element's axial force
     if len(s.el_nodes):
         N = element_axial_forces(s, q, z_static)
-        xy = s.positions_along(q, s.node_body, s.node_local)
-        d = xy[:, s.el_nodes[:, 1]] - xy[:, s.el_nodes[:, 0]]
-        L = np.linalg.norm(d, axis=2)
-        kg = geometric_stiffness(N.ravel(), L.ravel())
-        Tr = transformation((d[..., 0] / L).ravel(), (d[..., 1] / L).ravel())
-        blocks = (np.transpose(Tr, (0, 2, 1)) @ kg @ Tr).reshape(ns, len(s.el_nodes), 6, 6)
-        _add(K, s._el_dofs, blocks)
+        if body_axes:
+            positions, mirrors, weights = _unit_element_blocks(s)
+            values = N @ weights
+            Kf = K.reshape(ns, n * n)
+            Kf[:, positions] += values
+            off = positions != mirrors
+            Kf[:, mirrors[off]] += values[:, off]
+        else:
+            xy = s.positions_along(q, s.node_body, s.node_local)
+            d = xy[:, s.el_nodes[:, 1]] - xy[:, s.el_nodes[:, 0]]
+            L = np.linalg.norm(d, axis=2)
+            kg = geometric_stiffness(N.ravel(), L.ravel())
+            Tr = transformation((d[..., 0] / L).ravel(), (d[..., 1] / L).ravel())
+            blocks = (np.transpose(Tr, (0, 2, 1)) @ kg @ Tr).reshape(ns, len(s.el_nodes), 6, 6)
+            _add(K, s._el_dofs, blocks)
     pos, G = s.attachment_geometry(q)
+    angles = s.triple_angles(q) if body_axes else None
     # cylinders: string stiffness F/L (I - e e^T) on the relative translation, and the end forces
     # at their offsets (F tension positive: F e pulls the base towards the rod end)
     for cyl, base, rod in [
@@ -138,8 +246,10 @@ def geometric_stiffness_along(
         b = np.concatenate(
             [-np.einsum("si,sij->sj", normal, G[:, base, :2, :]), np.einsum("si,sij->sj", normal, G[:, rod, :2, :])], axis=1
         )
-        hosts = np.concatenate([s.att.host[base], s.att.host[rod]])[None, :]
-        _add(K, hosts, ((F / length)[:, None, None] * np.einsum("si,sj->sij", b, b))[:, None])
+        hosts = np.concatenate([s.att.host[base], s.att.host[rod]])
+        if angles is not None:  # each end's host triple in its body's axes (a ground end's row is zero)
+            b = rotate_triples(b, angles[:, hosts[::3] // 3], inverse=True)
+        _add(K, hosts[None, :], ((F / length)[:, None, None] * np.einsum("si,sj->sij", b, b))[:, None])
         ends = np.array([base, rod])
         _offset_terms(s, K, G, ends, np.stack([F[:, None] * e, -F[:, None] * e], axis=1))
     # pin reactions at their offsets: the force on the first body, its opposite on the second
@@ -163,20 +273,22 @@ def geometric_stiffness_along(
     if len(s.force_att):
         scale = np.ones((ns, len(s.force_att))) if force_scales is None else np.asarray(force_scales).reshape(ns, -1)
         _offset_terms(s, K, G, s.force_att, s.force_vec[None] * scale[:, :, None])
-    return np.asarray(0.5 * (K + np.transpose(K, (0, 2, 1))))
+    return K if body_axes else np.asarray(0.5 * (K + np.transpose(K, (0, 2, 1))))
 
 
 def centrifugal_softening_along(structure: InstantaneousStructure, states: list[StructureState] | FloatArray,
                                 qd: FloatArray) -> FloatArray:
     """``-Omega_b^2 M_t`` (n_s, n_dof, n_dof) of each body's translational mass (co-rotated
-    coordinates; the mass matrices of ``states``, or those stacked (n_s, n_dof, n_dof), angular
-    velocities from ``qd`` (n_s, 3 n_bodies))."""
+    coordinates; the mass matrices of ``states``, or those stacked (n_s, n_dof, n_dof), or the
+    one (n_dof, n_dof) of every instant; angular velocities from ``qd`` (n_s, 3 n_bodies))."""
     s = structure
     owner = triple_bodies(s)
     omega = qd[:, 3 * owner + 2]  # (n_s, n_triples)
     w = np.ascontiguousarray(np.repeat(omega, 3, axis=1), dtype=np.float64)  # per DOF
     M = np.stack([st.M for st in states]) if isinstance(states, list) else np.ascontiguousarray(states, dtype=np.float64)
-    out = np.empty_like(M)
+    if M.ndim == 2:  # the one mass matrix of every instant (co-rotated, `InstantaneousStructure.body_mass`)
+        M = M[None]
+    out = np.empty((len(w), s.n_dof, s.n_dof))
     # the mass is block-diagonal per body, so D M D = Omega_b^2 M_b
     _softening(M, w, np.ascontiguousarray(s.rigid_dof + 2, dtype=np.int64), np.ascontiguousarray(s.rigid_inertia, dtype=np.float64), out)
     return out
@@ -184,15 +296,16 @@ def centrifugal_softening_along(structure: InstantaneousStructure, states: list[
 
 @numba.njit(cache=True, nogil=True)
 def _softening(M: FloatArray, w: FloatArray, rot: NDArray[np.int64], inertia: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
-    """``out[k] = -(D_k M_t D_k)``, ``M_t = M[k]`` less the rigid bodies' ``J`` on their rotation
+    """``out[k] = -(D_k M_t D_k)``, ``M_t = M[k]`` (or ``M[0]`` for every ``k``) less the rigid bodies' ``J`` on their rotation
     DOFs ``rot``, ``D_k = diag(w[k])``: the products of the broadcast numpy form
     ``-((w_i M_ij) w_j)``, in one pass without the copy of M."""
-    n_s, n = M.shape[0], M.shape[1]
+    n_s, n = out.shape[0], out.shape[1]
     for k in range(n_s):
+        Mk = M[k] if M.shape[0] > 1 else M[0]  # one M for every instant
         for i in range(n):
             wi = w[k, i]
             for j in range(n):
-                out[k, i, j] = -(wi * M[k, i, j] * w[k, j])
+                out[k, i, j] = -(wi * Mk[i, j] * w[k, j])
         for b in range(len(rot)):
             d = rot[b]
-            out[k, d, d] = -(w[k, d] * (M[k, d, d] - inertia[b]) * w[k, d])
+            out[k, d, d] = -(w[k, d] * (Mk[d, d] - inertia[b]) * w[k, d])

@@ -60,7 +60,7 @@ from scipy.interpolate import CubicSpline
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
-from flexdyn.ked.corotation import rotate_stack, rotate_triples, to_global, triple_angles, turn_matrices
+from flexdyn.ked.corotation import rotate_triples, to_global, triple_angles
 from flexdyn.ked.cubic_samples import cubic_samples
 from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
@@ -219,9 +219,10 @@ def prepared_states(
     cylinder_damping: FloatArray | None = None,
     like: list[StructureState] | None = None,
 ) -> list[StructureState]:
-    """The structures KED integrates, at the rigid grid samples ``rows``: assembled (batched),
-    stiffened by the geometric stiffness of the kineto-static forces (and, co-rotated, the
-    centrifugal softening), and turned into co-rotated coordinates (`frame`);
+    """The structures KED integrates, at the rigid grid samples ``rows``: assembled (batched) in
+    `frame` (co-rotated: in body axes from the start, every state sharing the one constant
+    `InstantaneousStructure.body_mass`), stiffened by the geometric stiffness of the
+    kineto-static forces (and, co-rotated, the centrifugal softening);
     ``cylinder_damping`` (N s/m per flexible cylinder) adds the dashpots' ``C``.
 
     ``like`` (with ``geometric=False``): the same instants prepared with the geometric stiffness
@@ -229,25 +230,24 @@ def prepared_states(
     for bit (the geometric stiffness changes ``K`` alone), so only ``K`` is assembled."""
     q = rigid.q[rows]
     if like is not None and not geometric:  # the same structure but for K_geo: K alone is assembled
-        K = structure.stiffness_along(q, cylinder_stiffness=structure.cylinder_stiffness_along(q))
-        if frame == "co-rotated":
-            K = turn_matrices(structure, K, q)
+        K = structure.stiffness_along(q, cylinder_stiffness=structure.cylinder_stiffness_along(q), frame=frame)
         return [dataclasses.replace(st, K=K[i]) for i, st in enumerate(like)]
     scales = rigid.mass_model.force_scale(rigid.time[rows]) if len(structure.force_att) else np.zeros((0, len(rows)))
     force_scales = scales.T if len(scales) else None
-    # on the stacks over the instants throughout (`StackedStates`); the states are views of them
+    # on the stacks over the instants throughout (`StackedStates`), assembled in the frame
+    # itself (co-rotated: one shared M); the states are views of them
     stack = structure.stacked_states(
         q, rigid.qd[rows], rigid.qdd[rows], rigid.time[rows],
         force_scales=force_scales, cylinder_stiffness=structure.cylinder_stiffness_along(q),
-        cylinder_damping=cylinder_damping,
+        cylinder_damping=cylinder_damping, frame=frame,
     )
     if geometric:
-        K_geo = geometric_stiffness_along(structure, rigid, rows, quasi_static_stacked(stack.K, stack.T, stack.P), force_scales)
+        z_static = quasi_static_stacked(stack.K, stack.T, stack.P, stack.free_dofs)  # the frame's; the member forces want it global
+        if frame == "co-rotated":
+            z_static = to_global(structure, q, z_static)
+        stack.K += geometric_stiffness_along(structure, rigid, rows, z_static, force_scales, frame=frame)
         if frame == "co-rotated" and centrifugal:
-            K_geo += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
-        stack.K = stack.K + K_geo
-    if frame == "co-rotated":
-        stack = rotate_stack(structure, stack, q)
+            stack.K += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
     return stack.as_list()
 
 

@@ -20,7 +20,7 @@ whose coordinates ``z`` are the small elastic displacements about the rigid pose
   the node).
 
 The constraints ``C z = 0`` are eliminated, ``z = T y``, with ``T`` an orthonormal basis of the
-null space of ``C`` (`flexdyn.ked.constraints`: SVD of ``C^T``, stacked over the instants; the
+null space of ``C`` (`flexdyn.ked.constraints`: QR or SVD of ``C^T``, stacked over the instants; the
 basis need not be the same from one instant to the next, because the integrators carry the state
 in the full coordinates). A driven pin holds the relative rotation of its bodies. The full
 coordinates keep their meaning from one instant to the next, which is what the KED integrators
@@ -43,19 +43,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flexdyn.fem.frame2d import element_matrices, shear_parameter
 from flexdyn.ked.attachments import Attachments, attachment_geometry, axial_rows, positions_along
-from flexdyn.ked.constraints import block_index, constraint_rows, null_space_stack, scatter_add
+from flexdyn.ked.constraints import block_index, constraint_rows, null_space_stack, scatter_add, unheld_dofs
 from flexdyn.ked.flexible import FLEXIBLE_CHOICES, resolve_flexible
+from flexdyn.ked.triples import rotate_triples
 from flexdyn.model.mechanism import BeamMember, Cylinder, LoadCase, Mechanism
 from flexdyn.model.sections import Section
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+Frame = Literal["global", "co-rotated"]
 
 __all__ = [
     "FLEXIBLE_CHOICES",
@@ -89,6 +92,10 @@ class StructureState:
     C
         Damping matrix of the flexible cylinders' dashpots ``sum c b b^T`` (N s/m), (n_dof,
         n_dof), or None without dashpots (`flexdyn.model.damping`).
+    free_dofs
+        The DOFs no joint touches (`flexdyn.ked.constraints.unheld_dofs`), if known: ``T``'s
+        first columns are their unit vectors, in this order (``T[free_dofs, :len(free_dofs)] = I``,
+        zero elsewhere in those columns and rows), so products with ``T`` may gather instead.
     """
 
     M: FloatArray
@@ -100,13 +107,16 @@ class StructureState:
     P_external: FloatArray
     label: str = ""
     C: FloatArray | None = None
+    free_dofs: IntArray | None = None
 
 
 @dataclass(slots=True, kw_only=True)
 class StackedStates:
     """`StructureState` fields stacked over instants (leading axis n_s), as
     `InstantaneousStructure.stacked_states` assembles them: the preparation of KED's instants
-    works on the stacks and makes the per-instant states (views into them) last (`as_list`)."""
+    works on the stacks and makes the per-instant states (views into them) last (`as_list`).
+    ``M`` (n, n) instead of (n_s, n, n): the same mass matrix at every instant (co-rotated
+    coordinates, `InstantaneousStructure.body_mass`), one array that every state shares."""
 
     M: FloatArray
     K: FloatArray
@@ -117,14 +127,16 @@ class StackedStates:
     cylinder_stiffness: FloatArray
     labels: list[str]
     C: FloatArray | None = None
+    free_dofs: IntArray | None = None
 
     def as_list(self) -> list[StructureState]:
         """One `StructureState` per instant (views into the stacks)."""
         C = self.C
         return [
             StructureState(
-                M=self.M[i], K=self.K[i], T=self.T[i], P=self.P[i], P_gravity=self.P_gravity[i], P_external=self.P_external[i],
+                M=self.M if self.M.ndim == 2 else self.M[i], K=self.K[i], T=self.T[i], P=self.P[i], P_gravity=self.P_gravity[i], P_external=self.P_external[i],
                 cylinder_stiffness=self.cylinder_stiffness[i], label=self.labels[i], C=None if C is None else C[i],
+                free_dofs=self.free_dofs,
             )
             for i in range(len(self.labels))
         ]
@@ -193,6 +205,7 @@ class InstantaneousStructure:
     _el_dofs: IntArray = field(default_factory=lambda: np.zeros((0, 6), np.int64))
     _member_blocks: list[tuple[int, int, int, FloatArray, FloatArray]] = field(default_factory=list)
     _member_nodes: dict[int, IntArray] = field(default_factory=dict)
+    _constant: dict[str, Any] = field(default_factory=dict)  # what does not change along the motion, made once
 
     # -- the one assembly, batched over time --------------------------------------------------
     def states(
@@ -222,6 +235,7 @@ class InstantaneousStructure:
         force_scales: FloatArray | None = None,
         cylinder_stiffness: FloatArray | None = None,
         cylinder_damping: FloatArray | None = None,
+        frame: Frame = "global",
     ) -> StackedStates:
         """`states`, stacked over the instants (`StackedStates`).
 
@@ -229,33 +243,34 @@ class InstantaneousStructure:
         scales the external forces (their signals at each time); ``cylinder_stiffness``
         (n_s, n_flexible_cylinders) N/m, if given, replaces the evaluation of each flexible
         cylinder's stiffness at its current length (`cylinder_stiffness_along`);
-        ``cylinder_damping`` (n_flexible_cylinders,) N s/m, if given, the dashpots of ``C``."""
+        ``cylinder_damping`` (n_flexible_cylinders,) N s/m, if given, the dashpots of ``C``.
+
+        ``frame="co-rotated"``: every DOF triple's ``(u, v)`` in its body's axes
+        (`flexdyn.ked.corotation`), assembled so from the start: the members' body-frame ``K0``
+        and the one `body_mass` as they are, the cylinders' and joints' rows and the loads
+        turned (vectors, not matrices), ``T`` the null space of the turned joint rows."""
         n = self.n_dof
         ns = len(Q)
         g = self.gravity
-        M = np.zeros((ns, n, n))
         P = np.zeros((ns, n))
         Pg = np.zeros((ns, n))
         Pe = np.zeros((ns, n))
         a = self.att
         pos, G = self.attachment_geometry(Q)
+        body_axes = frame == "co-rotated"
+        M: FloatArray = self.body_mass() if body_axes else self._mass(Q, G)
         # rigid bodies
         d, b = self.rigid_dof, self.rigid_body
         if len(b):
-            M[:, d, d] += self.rigid_mass
-            M[:, d + 1, d + 1] += self.rigid_mass
-            M[:, d + 2, d + 2] += self.rigid_inertia
             P[:, d] += self.rigid_mass * (g[0] - Qdd[:, 3 * b])
             P[:, d + 1] += self.rigid_mass * (g[1] - Qdd[:, 3 * b + 1])
             P[:, d + 2] += -self.rigid_inertia * Qdd[:, 3 * b + 2]
             Pg[:, d] += self.rigid_mass * g[0]
             Pg[:, d + 1] += self.rigid_mass * g[1]
-        # members (their stiffness: `_stiffness`)
+        # members: the consistent loads M_m (g - a) = R M0 R^T (g - a), turned as vectors
         for b_m, lo, hi, _, M0 in self._member_blocks:
             nn = (hi - lo) // 3
             thm = Q[:, 3 * b_m + 2]
-            Mm = _turned_blocks(M0, thm)
-            M[:, lo:hi, lo:hi] += Mm
             nodes = self._member_nodes[b_m]
             loc = self.node_local[nodes]
             cm, sm = np.cos(thm)[:, None], np.sin(thm)[:, None]
@@ -266,20 +281,14 @@ class InstantaneousStructure:
             ay = Qdd[:, 3 * b_m + 1][:, None] + al * nx - w**2 * ny
             acc = np.stack([ax, ay, np.broadcast_to(al, ax.shape)], axis=2).reshape(ns, -1)
             g_vec = np.tile([g[0], g[1], 0.0], nn)
-            P[:, lo:hi] += np.einsum("sij,sj->si", Mm, g_vec[None, :] - acc)
-            Pg[:, lo:hi] += Mm @ g_vec
+            th_nodes = np.broadcast_to(thm[:, None], (ns, nn))
+            P[:, lo:hi] += rotate_triples(rotate_triples(g_vec[None, :] - acc, th_nodes, inverse=True) @ M0, th_nodes)
+            Pg[:, lo:hi] += rotate_triples(rotate_triples(np.broadcast_to(g_vec, (ns, hi - lo)), th_nodes, inverse=True) @ M0, th_nodes)
         # point masses
-        Mf = M.reshape(ns, n * n)
         if len(self.lump_att):
             la = self.lump_att
             host, Gl = a.host[la], G[:, la]
             m, J = self.lump_mass, self.lump_inertia
-            D = np.zeros((len(m), 3, 3))
-            D[:, 0, 0] = D[:, 1, 1] = m
-            D[:, 2, 2] = J
-            blocks = np.einsum("skji,kjl,sklm->skim", Gl, D, Gl)
-            flat, valid = block_index(host, n)
-            scatter_add(Mf, flat[valid], blocks.reshape(ns, -1)[:, valid.ravel()])
             body = a.body[la]
             bb = np.maximum(body, 0)
             thl, wl, all_ = Q[:, 3 * bb + 2], Qd[:, 3 * bb + 2], Qdd[:, 3 * bb + 2]
@@ -302,30 +311,101 @@ class InstantaneousStructure:
             okh = host >= 0
             scatter_add(Pe, host[okh], np.einsum("skji,skj->ski", Gf, f)[:, okh])
             P += Pe
-        K, k_cyl, C_all = self._stiffness(Q, pos, G, cylinder_stiffness, cylinder_damping)
+        K, k_cyl, C_all = self._stiffness(Q, pos, G, cylinder_stiffness, cylinder_damping, frame)
         # constraints and their null spaces
         C = constraint_rows(self, pos, G, a.host, n)
+        if body_axes:
+            ang = self.triple_angles(Q)
+            C = rotate_triples(C, ang[:, None, :], inverse=True)  # the rows of C R: C z = C R z_c
+            P, Pg, Pe = (rotate_triples(v, ang, inverse=True) for v in (P, Pg, Pe))
+        else:
+            M, K = _symmetric(M), _symmetric(K)  # co-rotated, both are symmetric as assembled
         Ts = null_space_stack(C, n, times, self.mechanism.name)
-        M = _symmetric(M)
-        K = _symmetric(K)
+        free = unheld_dofs(C)  # T's first columns
         return StackedStates(M=M, K=K, T=Ts, P=P, P_gravity=Pg, P_external=Pe, cylinder_stiffness=k_cyl,
-                             labels=[f"t = {float(t):.6g} s" for t in times], C=C_all)
+                             labels=[f"t = {float(t):.6g} s" for t in times], C=C_all, free_dofs=free)
+
+    def _mass(self, Q: FloatArray, G: FloatArray) -> FloatArray:
+        """The mass matrices (n_s, n, n), global axes, at configurations ``Q`` (attachment maps
+        ``G``), not yet symmetrised: rigid bodies, the members' turned ``M0``, point masses."""
+        n, ns = self.n_dof, len(Q)
+        M = np.zeros((ns, n, n))
+        d = self.rigid_dof
+        if len(d):
+            M[:, d, d] += self.rigid_mass
+            M[:, d + 1, d + 1] += self.rigid_mass
+            M[:, d + 2, d + 2] += self.rigid_inertia
+        for b_m, lo, hi, _, M0 in self._member_blocks:
+            M[:, lo:hi, lo:hi] += _turned_blocks(M0, Q[:, 3 * b_m + 2])
+        if len(self.lump_att):
+            la = self.lump_att
+            D = np.zeros((len(la), 3, 3))
+            D[:, 0, 0] = D[:, 1, 1] = self.lump_mass
+            D[:, 2, 2] = self.lump_inertia
+            Gl = G[:, la]
+            blocks = np.einsum("skji,kjl,sklm->skim", Gl, D, Gl)
+            flat, valid = block_index(self.att.host[la], n)
+            scatter_add(M.reshape(ns, n * n), flat[valid], blocks.reshape(ns, -1)[:, valid.ravel()])
+        return M
+
+    def body_mass(self) -> FloatArray:
+        """The mass matrix (n, n) in co-rotated coordinates: the same at every configuration
+        (each triple's body carries its masses, members and point masses alike, and turns
+        with them), so it is the global one at zero angles, where body and global axes agree.
+        Made once, read-only (every co-rotated state shares it)."""
+        if "body_mass" not in self._constant:
+            Q0 = np.zeros((1, 3 * self.n_bodies))
+            M = _symmetric(self._mass(Q0, self.attachment_geometry(Q0)[1]))[0]
+            M.setflags(write=False)
+            self._constant["body_mass"] = M
+        return np.asarray(self._constant["body_mass"])
+
+    def _body_stiffness(self) -> FloatArray:
+        """The members' body-frame ``K0`` (n, n), co-rotated coordinates: constant."""
+        if "body_stiffness" not in self._constant:
+            K = np.zeros((self.n_dof, self.n_dof))
+            for _, lo, hi, K0, _ in self._member_blocks:
+                K[lo:hi, lo:hi] += K0
+            K.setflags(write=False)
+            self._constant["body_stiffness"] = K
+        return np.asarray(self._constant["body_stiffness"])
+
+    def triple_bodies(self) -> IntArray:
+        """Body index owning each DOF triple ``(u, v, theta)``, shape (n_dof // 3,)."""
+        owner = np.zeros(self.n_dof // 3, dtype=np.int64)
+        owner[self.node_dof // 3] = self.node_body
+        owner[self.rigid_dof // 3] = self.rigid_body
+        return owner
+
+    def triple_angles(self, Q: FloatArray) -> FloatArray:
+        """Angle of each DOF triple's body at configurations ``Q`` (n_s, 3 n_bodies): (n_s, n_triples) rad."""
+        return np.asarray(Q[:, 3 * self.triple_bodies() + 2])
 
     def _stiffness(self, Q: FloatArray, pos: FloatArray, G: FloatArray, cylinder_stiffness: FloatArray | None,
-                   cylinder_damping: FloatArray | None) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+                   cylinder_damping: FloatArray | None, frame: Frame = "global") -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """The elastic stiffness (n_s, n, n) at configurations ``Q`` (attachment geometry ``pos``,
-        ``G``), not yet symmetrised: the members' turned body-frame ``K0``, then the flexible
-        cylinders' ``k b b^T``; the cylinders' stiffness (n_s, n_c) and the dashpots' ``C`` (or
-        None). The arguments are those of `stacked_states`."""
+        ``G``) in ``frame``: the members' turned body-frame ``K0`` (co-rotated: ``K0`` as it
+        is), then the flexible cylinders' ``k b b^T`` (co-rotated: ``b`` turned); not
+        symmetrised in global axes, symmetric as assembled co-rotated (``K0`` symmetric, each
+        ``b_i b_j`` one product). The cylinders' stiffness (n_s, n_c) and the dashpots' ``C``
+        (or None). The arguments are those of `stacked_states`."""
         n, ns = self.n_dof, len(Q)
-        K = np.zeros((ns, n, n))
-        for b_m, lo, hi, K0, _ in self._member_blocks:
-            K[:, lo:hi, lo:hi] += _turned_blocks(K0, Q[:, 3 * b_m + 2])
+        body_axes = frame == "co-rotated"
+        if body_axes:
+            K = np.empty((ns, n, n))
+            K[...] = self._body_stiffness()
+        else:
+            K = np.zeros((ns, n, n))
+            for b_m, lo, hi, K0, _ in self._member_blocks:
+                K[:, lo:hi, lo:hi] += _turned_blocks(K0, Q[:, 3 * b_m + 2])
         k_cyl = np.zeros((ns, len(self.cyl_flex)))
         Kf = K.reshape(ns, n * n)
         C_all: FloatArray | None = None
         if len(self.cyl_flex):
             B, hosts, length = axial_rows(pos, G, self.att.host, self.cyl_flex_base, self.cyl_flex_rod)
+            if body_axes:  # each end's host triple turned by its body's angle (a ground end's row is zero)
+                ang = self.triple_angles(Q)[:, hosts[:, ::3] // 3]
+                B = rotate_triples(B, ang, inverse=True)
             if cylinder_stiffness is not None:
                 k_cyl = np.asarray(cylinder_stiffness, dtype=float).reshape(ns, len(self.cyl_flex))
             else:
@@ -342,11 +422,12 @@ class InstantaneousStructure:
                 C_all = C.reshape(ns, n, n)
         return K, k_cyl, C_all
 
-    def stiffness_along(self, Q: FloatArray, *, cylinder_stiffness: FloatArray | None = None) -> FloatArray:
-        """The ``K`` of `stacked_states` alone (symmetrised, global axes, no dashpots), bit for bit:
-        the seed's structure of instants whose ``M``, ``T`` and loads are known already."""
+    def stiffness_along(self, Q: FloatArray, *, cylinder_stiffness: FloatArray | None = None, frame: Frame = "global") -> FloatArray:
+        """The ``K`` of `stacked_states` alone (in ``frame``, no dashpots), bit for bit: the
+        seed's structure of instants whose ``M``, ``T`` and loads are known already."""
         pos, G = self.attachment_geometry(Q)
-        return _symmetric(self._stiffness(Q, pos, G, cylinder_stiffness, None)[0])
+        K = self._stiffness(Q, pos, G, cylinder_stiffness, None, frame)[0]
+        return K if frame == "co-rotated" else _symmetric(K)
 
     def state(
         self,
