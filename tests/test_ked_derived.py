@@ -68,11 +68,13 @@ def test_stacked_is_a_view_of_equally_spaced_views_and_a_copy_otherwise() -> Non
 
 def test_prepared_states_stack_without_copies() -> None:
     """The forging study's instants (57 DOF): one batch's states stack as views, every other
-    of them too (the segment boundaries or middles of a level)."""
+    of them too (the segment boundaries or middles of a level); co-rotated, every state holds
+    the one mass matrix (`InstantaneousStructure.body_mass`)."""
     mech = load_mechanism(EXAMPLES / "forging_dds.toml")
     rigid = solve_rigid_motion(mech, "lifting")
     states = prepared_states(build_structure(mech, mech.case("lifting"), "all"), rigid, np.arange(0, len(rigid.time), 40))
-    for field in ("K", "M", "T"):
+    assert all(st.M is states[0].M for st in states)
+    for field in ("K", "T"):
         for part in (states, states[1::2]):
             s = stacked([getattr(st, field) for st in part])
             assert np.shares_memory(s, getattr(states[0], field).base), field
