@@ -267,6 +267,15 @@ def prepared_states(
     return stack.as_list()
 
 
+def _inertial_loads(states: list[StructureState], acc: FloatArray) -> FloatArray:
+    """``-M z''`` of each state (n_s, n_dof) for the accelerations ``acc`` (n_s, n_dof): one
+    product where the states share their mass matrix (co-rotated: the body mass)."""
+    M0 = states[0].M
+    if all(st.M is M0 for st in states):
+        return np.asarray(-(acc @ M0.T))
+    return np.asarray(-np.einsum("kij,kj->ki", np.stack([st.M for st in states]), acc))
+
+
 def _strain_energy(instant: dict[str, Any]) -> float:
     """``z_q^T K z_q / 2`` of a prepared instant's quasi-static response ``z_q`` (J), kept on it:
     every run through the instant needs it (its divergence watch's allowance)."""
@@ -753,8 +762,8 @@ def _run(
             _, h_rate, h_acc = cubic_samples(spline.x, spline.c, held_t, derivatives=2)
 
             def residual(st: StructureState, mode: tuple[FloatArray, FloatArray] | None, z_j: FloatArray | None,
-                         acc_at: FloatArray, rate_at: FloatArray) -> FloatArray:
-                load_w = -(st.M @ acc_at)
+                         load_w: FloatArray, rate_at: FloatArray) -> FloatArray:
+                # the inertial part -M z_s'' given (`_inertial_loads`), the damping's added here
                 if mode is not None and z_j is not None:  # the modal damping acts on the whole velocity
                     omega_j, phi_j = mode
                     mphi = st.M @ phi_j
@@ -763,10 +772,13 @@ def _run(
                     omega_j, phi_j = mode if mode is not None else natural_modes([st])[0]
                     mphi = st.M @ phi_j
                     load_w = load_w - mphi @ (2.0 * damping.modal_ratio * omega_j * (mphi.T @ rate_at))
-                return np.asarray(load_w)
+                return load_w
 
-            b_loads = [residual(states[j], modes[j], zetas[j], b_acc[i], b_rate[i]) for i, j in enumerate(range(p0, p1 + 1))]
-            h_loads = [residual(st, held_modes[j], held_zeta[j], h_acc[i], h_rate[i])
+            b_states = states[p0 : p1 + 1]
+            b_inertial, h_inertial = _inertial_loads(b_states, b_acc), _inertial_loads(held, h_acc)
+            b_loads = [residual(st, modes[j], zetas[j], b_inertial[i], b_rate[i])
+                       for i, (j, st) in enumerate(zip(range(p0, p1 + 1), b_states))]
+            h_loads = [residual(st, held_modes[j], held_zeta[j], h_inertial[i], h_rate[i])
                        for i, (j, st) in enumerate(zip(range(p0, p1), held))]
             w0, wv0 = z_now - b_at[0], v_now - b_rate[0]
         else:

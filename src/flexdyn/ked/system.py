@@ -147,9 +147,15 @@ class SegmentMatrices:
         (dense float arrays of the right shapes; `flexdyn.ked.simulate` builds thousands per
         run). A non-finite load still surfaces as the solver's non-finite-output error."""
         obj = object.__new__(cls)
-        for name, value in (("M", M), ("K", K), ("P", P), ("T", T), ("modes", modes), ("label", label),
-                            ("damping", damping), ("omega_ends", omega_ends)):
-            object.__setattr__(obj, name, value)
+        put = object.__setattr__  # unrolled: ~50 000 of these in the forging study
+        put(obj, "M", M)
+        put(obj, "K", K)
+        put(obj, "P", P)
+        put(obj, "T", T)
+        put(obj, "modes", modes)
+        put(obj, "label", label)
+        put(obj, "damping", damping)
+        put(obj, "omega_ends", omega_ends)
         return obj
 
     @property
