@@ -41,53 +41,54 @@ _OK, _SINGULAR, _NO_CONVERGENCE = 0, 1, 2
 
 
 @_jit
-def _positions(q: FloatArray, ix: IntArray, iy: IntArray, it: IntArray, s: FloatArray, pos: FloatArray,
-               As: FloatArray) -> None:  # pragma: no cover - compiled
-    """`Attachments.positions`: index -1 reads the ground (0, 0, 0)."""
+def _positions(q: FloatArray, att: IntArray, s: FloatArray, pos: FloatArray, As: FloatArray
+               ) -> None:  # pragma: no cover - compiled
+    """`Attachments.positions`; ``att`` rows (body, x, y, theta index), -1 for the ground."""
     for k in range(s.shape[0]):
-        th = q[it[k]] if it[k] >= 0 else 0.0
+        th = q[att[k, 3]] if att[k, 3] >= 0 else 0.0
         c, sn = math.cos(th), math.sin(th)
         ax = c * s[k, 0] - sn * s[k, 1]
         ay = sn * s[k, 0] + c * s[k, 1]
-        As[k, 0], As[k, 1] = ax, ay
-        pos[k, 0] = (q[ix[k]] if ix[k] >= 0 else 0.0) + ax
-        pos[k, 1] = (q[iy[k]] if iy[k] >= 0 else 0.0) + ay
+        As[k, 0] = ax
+        As[k, 1] = ay
+        pos[k, 0] = (q[att[k, 1]] if att[k, 1] >= 0 else 0.0) + ax
+        pos[k, 1] = (q[att[k, 2]] if att[k, 2] >= 0 else 0.0) + ay
 
 
 @_jit
-def _guide(q: FloatArray, other: int, n0: FloatArray) -> tuple[float, float, float]:  # pragma: no cover - compiled
+def _guide(q: FloatArray, other: int, n0x: float, n0y: float) -> tuple[float, float, float]:  # pragma: no cover
     """Rotated guide normal and the guide's angle (`ConstraintSystem._slider_geometry`)."""
     th = q[3 * other + 2] if other >= 0 else 0.0
     c, sn = math.cos(th), math.sin(th)
-    return c * n0[0] - sn * n0[1], sn * n0[0] + c * n0[1], th
+    return c * n0x - sn * n0y, sn * n0x + c * n0y, th
 
 
 @_jit
-def _residual(q: FloatArray, drive: FloatArray, ix: IntArray, iy: IntArray, it: IntArray, s: FloatArray,
-              pin_a: IntArray, pin_b: IntArray, pin_rows: IntArray, sl_at: IntArray, sl_guide: IntArray,
-              sl_body: IntArray, sl_other: IntArray, sl_normal: FloatArray, sl_rows: IntArray, cyl_base: IntArray,
-              cyl_rod: IntArray, cyl_rows: IntArray, cyl_target: FloatArray, cyl_drive: IntArray,
-              motor_a: IntArray, motor_b: IntArray, motor_phi0: FloatArray, motor_rows: IntArray, n_cd: int,
-              pos: FloatArray, As: FloatArray, phi: FloatArray) -> None:  # pragma: no cover - compiled
-    """`ConstraintSystem.residual`."""
-    _positions(q, ix, iy, it, s, pos, As)
-    for i in range(pin_a.shape[0]):
-        phi[pin_rows[2 * i]] = pos[pin_a[i], 0] - pos[pin_b[i], 0]
-        phi[pin_rows[2 * i + 1]] = pos[pin_a[i], 1] - pos[pin_b[i], 1]
-    for i in range(sl_at.shape[0]):
-        nx, ny, th_g = _guide(q, sl_other[i], sl_normal[i])
-        dx = pos[sl_at[i], 0] - pos[sl_guide[i], 0]
-        dy = pos[sl_at[i], 1] - pos[sl_guide[i], 1]
-        phi[sl_rows[2 * i]] = nx * dx + ny * dy
-        phi[sl_rows[2 * i + 1]] = q[3 * sl_body[i] + 2] - th_g
-    for i in range(cyl_rows.shape[0]):
-        dx = pos[cyl_rod[i], 0] - pos[cyl_base[i], 0]
-        dy = pos[cyl_rod[i], 1] - pos[cyl_base[i], 1]
-        target = drive[cyl_drive[i]] if cyl_drive[i] >= 0 else cyl_target[i]
-        phi[cyl_rows[i]] = math.sqrt(dx * dx + dy * dy) - target
-    for i in range(motor_a.shape[0]):
-        th_b = q[3 * motor_b[i] + 2] if motor_b[i] >= 0 else 0.0
-        phi[motor_rows[i]] = q[3 * motor_a[i] + 2] - th_b - (drive[n_cd + i] - motor_phi0[i])
+def _residual(q: FloatArray, drive: FloatArray, att: IntArray, s: FloatArray, pins: IntArray, sl: IntArray,
+              sl_normal: FloatArray, cyl: IntArray, cyl_target: FloatArray, motors: IntArray, motor_phi0: FloatArray,
+              n_cd: int, pos: FloatArray, As: FloatArray, phi: FloatArray) -> None:  # pragma: no cover - compiled
+    """`ConstraintSystem.residual`. Tables: ``pins`` (a, b, row x, row y), ``sl`` (point, guide
+    point, body, guide body, row 0, row 1), ``cyl`` (base, rod, row, driver or -1), ``motors``
+    (a, b, row)."""
+    _positions(q, att, s, pos, As)
+    for i in range(pins.shape[0]):
+        a, b = pins[i, 0], pins[i, 1]
+        phi[pins[i, 2]] = pos[a, 0] - pos[b, 0]
+        phi[pins[i, 3]] = pos[a, 1] - pos[b, 1]
+    for i in range(sl.shape[0]):
+        nx, ny, th_g = _guide(q, sl[i, 3], sl_normal[i, 0], sl_normal[i, 1])
+        dx = pos[sl[i, 0], 0] - pos[sl[i, 1], 0]
+        dy = pos[sl[i, 0], 1] - pos[sl[i, 1], 1]
+        phi[sl[i, 4]] = nx * dx + ny * dy
+        phi[sl[i, 5]] = q[3 * sl[i, 2] + 2] - th_g
+    for i in range(cyl.shape[0]):
+        dx = pos[cyl[i, 1], 0] - pos[cyl[i, 0], 0]
+        dy = pos[cyl[i, 1], 1] - pos[cyl[i, 0], 1]
+        target = drive[cyl[i, 3]] if cyl[i, 3] >= 0 else cyl_target[i]
+        phi[cyl[i, 2]] = math.sqrt(dx * dx + dy * dy) - target
+    for i in range(motors.shape[0]):
+        th_b = q[3 * motors[i, 1] + 2] if motors[i, 1] >= 0 else 0.0
+        phi[motors[i, 2]] = q[3 * motors[i, 0] + 2] - th_b - (drive[n_cd + i] - motor_phi0[i])
 
 
 @_jit
@@ -102,76 +103,70 @@ def _add_point(J: FloatArray, row: int, body: int, wx: float, wy: float, As: Flo
 
 
 @_jit
-def _jacobian(q: FloatArray, body: IntArray, pos: FloatArray, As: FloatArray, pin_a: IntArray, pin_b: IntArray,
-              pin_rows: IntArray, sl_at: IntArray, sl_guide: IntArray, sl_body: IntArray, sl_other: IntArray,
-              sl_normal: FloatArray, sl_rows: IntArray, cyl_base: IntArray, cyl_rod: IntArray, cyl_rows: IntArray,
-              motor_a: IntArray, motor_b: IntArray, motor_rows: IntArray, J: FloatArray
-              ) -> None:  # pragma: no cover - compiled
+def _jacobian(q: FloatArray, att: IntArray, pos: FloatArray, As: FloatArray, pins: IntArray, sl: IntArray,
+              sl_normal: FloatArray, cyl: IntArray, motors: IntArray, J: FloatArray) -> None:  # pragma: no cover
     """`ConstraintSystem.jacobian` at the positions ``pos``, ``As`` of ``q`` (from `_residual`)."""
     J[:, :] = 0.0
-    for i in range(pin_a.shape[0]):
-        a, b = pin_a[i], pin_b[i]
-        _add_point(J, pin_rows[2 * i], body[a], 1.0, 0.0, As, a)
-        _add_point(J, pin_rows[2 * i + 1], body[a], 0.0, 1.0, As, a)
-        _add_point(J, pin_rows[2 * i], body[b], -1.0, 0.0, As, b)
-        _add_point(J, pin_rows[2 * i + 1], body[b], 0.0, -1.0, As, b)
-    for i in range(sl_at.shape[0]):
-        nx, ny, _ = _guide(q, sl_other[i], sl_normal[i])
-        a, g = sl_at[i], sl_guide[i]
-        r0 = sl_rows[2 * i]
-        _add_point(J, r0, body[a], nx, ny, As, a)
-        _add_point(J, r0, body[g], -nx, -ny, As, g)
-        r1 = sl_rows[2 * i + 1]
-        J[r1, 3 * sl_body[i] + 2] += 1.0
-        if sl_other[i] >= 0:
+    for i in range(pins.shape[0]):
+        a, b = pins[i, 0], pins[i, 1]
+        _add_point(J, pins[i, 2], att[a, 0], 1.0, 0.0, As, a)
+        _add_point(J, pins[i, 3], att[a, 0], 0.0, 1.0, As, a)
+        _add_point(J, pins[i, 2], att[b, 0], -1.0, 0.0, As, b)
+        _add_point(J, pins[i, 3], att[b, 0], 0.0, -1.0, As, b)
+    for i in range(sl.shape[0]):
+        nx, ny, _ = _guide(q, sl[i, 3], sl_normal[i, 0], sl_normal[i, 1])
+        a, g = sl[i, 0], sl[i, 1]
+        r0, r1 = sl[i, 4], sl[i, 5]
+        _add_point(J, r0, att[a, 0], nx, ny, As, a)
+        _add_point(J, r0, att[g, 0], -nx, -ny, As, g)
+        J[r1, 3 * sl[i, 2] + 2] += 1.0
+        if sl[i, 3] >= 0:
             # d(n_g . d)/d theta_g also turns the normal: perp(n_g) . d
             dx = pos[a, 0] - pos[g, 0]
             dy = pos[a, 1] - pos[g, 1]
-            J[r0, 3 * sl_other[i] + 2] += -ny * dx + nx * dy
-            J[r1, 3 * sl_other[i] + 2] -= 1.0
-    for i in range(cyl_rows.shape[0]):
-        rod, base = cyl_rod[i], cyl_base[i]
+            J[r0, 3 * sl[i, 3] + 2] += -ny * dx + nx * dy
+            J[r1, 3 * sl[i, 3] + 2] -= 1.0
+    for i in range(cyl.shape[0]):
+        base, rod = cyl[i, 0], cyl[i, 1]
         dx = pos[rod, 0] - pos[base, 0]
         dy = pos[rod, 1] - pos[base, 1]
         length = math.sqrt(dx * dx + dy * dy)
         ux, uy = dx / length, dy / length
-        _add_point(J, cyl_rows[i], body[rod], ux, uy, As, rod)
-        _add_point(J, cyl_rows[i], body[base], -ux, -uy, As, base)
-    for i in range(motor_a.shape[0]):
-        J[motor_rows[i], 3 * motor_a[i] + 2] += 1.0
-        if motor_b[i] >= 0:
-            J[motor_rows[i], 3 * motor_b[i] + 2] -= 1.0
+        _add_point(J, cyl[i, 2], att[rod, 0], ux, uy, As, rod)
+        _add_point(J, cyl[i, 2], att[base, 0], -ux, -uy, As, base)
+    for i in range(motors.shape[0]):
+        J[motors[i, 2], 3 * motors[i, 0] + 2] += 1.0
+        if motors[i, 1] >= 0:
+            J[motors[i, 2], 3 * motors[i, 1] + 2] -= 1.0
 
 
 @_jit
-def _gamma(q: FloatArray, qd: FloatArray, accel: FloatArray, ix: IntArray, iy: IntArray, it: IntArray, pos: FloatArray,
-           As: FloatArray, pin_a: IntArray, pin_b: IntArray, pin_rows: IntArray, sl_at: IntArray, sl_guide: IntArray,
-           sl_other: IntArray, sl_normal: FloatArray, sl_rows: IntArray, cyl_base: IntArray, cyl_rod: IntArray,
-           cyl_rows: IntArray, cyl_drive: IntArray, motor_rows: IntArray, n_cd: int, vel: FloatArray,
-           quad: FloatArray, g: FloatArray) -> None:  # pragma: no cover - compiled
+def _gamma(q: FloatArray, qd: FloatArray, accel: FloatArray, att: IntArray, pos: FloatArray, As: FloatArray,
+           pins: IntArray, sl: IntArray, sl_normal: FloatArray, cyl: IntArray, motors: IntArray, n_cd: int,
+           vel: FloatArray, quad: FloatArray, g: FloatArray) -> None:  # pragma: no cover - compiled
     """`ConstraintSystem.gamma` at the positions ``pos``, ``As`` of ``q``."""
     g[:] = 0.0
     for k in range(As.shape[0]):  # Attachments.velocities and .quadratic
-        w = qd[it[k]] if it[k] >= 0 else 0.0
-        vel[k, 0] = (qd[ix[k]] if ix[k] >= 0 else 0.0) - As[k, 1] * w
-        vel[k, 1] = (qd[iy[k]] if iy[k] >= 0 else 0.0) + As[k, 0] * w
+        w = qd[att[k, 3]] if att[k, 3] >= 0 else 0.0
+        vel[k, 0] = (qd[att[k, 1]] if att[k, 1] >= 0 else 0.0) - As[k, 1] * w
+        vel[k, 1] = (qd[att[k, 2]] if att[k, 2] >= 0 else 0.0) + As[k, 0] * w
         quad[k, 0] = -As[k, 0] * (w * w)
         quad[k, 1] = -As[k, 1] * (w * w)
-    for i in range(pin_a.shape[0]):
-        g[pin_rows[2 * i]] = -(quad[pin_a[i], 0] - quad[pin_b[i], 0])
-        g[pin_rows[2 * i + 1]] = -(quad[pin_a[i], 1] - quad[pin_b[i], 1])
-    for i in range(sl_at.shape[0]):
+    for i in range(pins.shape[0]):
+        g[pins[i, 2]] = -(quad[pins[i, 0], 0] - quad[pins[i, 1], 0])
+        g[pins[i, 3]] = -(quad[pins[i, 0], 1] - quad[pins[i, 1], 1])
+    for i in range(sl.shape[0]):
         # (n_g . d)'' = n_g'' . d + 2 n_g' . d' + n_g . d'' with n_g' = perp(n_g) w_g
-        nx, ny, _ = _guide(q, sl_other[i], sl_normal[i])
-        w_g = qd[3 * sl_other[i] + 2] if sl_other[i] >= 0 else 0.0
-        a, b = sl_at[i], sl_guide[i]
+        nx, ny, _ = _guide(q, sl[i, 3], sl_normal[i, 0], sl_normal[i, 1])
+        w_g = qd[3 * sl[i, 3] + 2] if sl[i, 3] >= 0 else 0.0
+        a, b = sl[i, 0], sl[i, 1]
         dx, dy = pos[a, 0] - pos[b, 0], pos[a, 1] - pos[b, 1]
         dvx, dvy = vel[a, 0] - vel[b, 0], vel[a, 1] - vel[b, 1]
         dqx, dqy = quad[a, 0] - quad[b, 0], quad[a, 1] - quad[b, 1]
         perp_n_dv = -ny * dvx + nx * dvy
-        g[sl_rows[2 * i]] = w_g ** 2 * (nx * dx + ny * dy) - 2 * w_g * perp_n_dv - (nx * dqx + ny * dqy)
-    for i in range(cyl_rows.shape[0]):
-        rod, base = cyl_rod[i], cyl_base[i]
+        g[sl[i, 4]] = w_g ** 2 * (nx * dx + ny * dy) - 2 * w_g * perp_n_dv - (nx * dqx + ny * dqy)
+    for i in range(cyl.shape[0]):
+        base, rod = cyl[i, 0], cyl[i, 1]
         dx, dy = pos[rod, 0] - pos[base, 0], pos[rod, 1] - pos[base, 1]
         length = math.sqrt(dx * dx + dy * dy)
         ux, uy = dx / length, dy / length
@@ -179,11 +174,11 @@ def _gamma(q: FloatArray, qd: FloatArray, accel: FloatArray, ix: IntArray, iy: I
         dqx, dqy = quad[rod, 0] - quad[base, 0], quad[rod, 1] - quad[base, 1]
         udv = ux * dvx + uy * dvy
         value = -(ux * dqx + uy * dqy) - ((dvx * dvx + dvy * dvy) - udv ** 2) / length
-        if cyl_drive[i] >= 0:
-            value += accel[cyl_drive[i]]
-        g[cyl_rows[i]] = value
-    for i in range(motor_rows.shape[0]):
-        g[motor_rows[i]] = accel[n_cd + i]
+        if cyl[i, 3] >= 0:
+            value += accel[cyl[i, 3]]
+        g[cyl[i, 2]] = value
+    for i in range(motors.shape[0]):
+        g[motors[i, 2]] = accel[n_cd + i]
 
 
 @_jit
@@ -295,17 +290,18 @@ def solve_transposed(lu: FloatArray, piv: IntArray, row_scale: FloatArray, col_s
 
 
 @_jit
-def track(q0: FloatArray, times: FloatArray, values: FloatArray, rates: FloatArray, accels: FloatArray, tol: float,
-          max_iterations: int, rcond_min: float, body: IntArray, ix: IntArray, iy: IntArray, it: IntArray,
-          s: FloatArray, pin_a: IntArray, pin_b: IntArray, pin_rows: IntArray, sl_at: IntArray, sl_guide: IntArray,
-          sl_body: IntArray, sl_other: IntArray, sl_normal: FloatArray, sl_rows: IntArray, cyl_base: IntArray,
-          cyl_rod: IntArray, cyl_rows: IntArray, cyl_target: FloatArray, cyl_drive: IntArray, motor_a: IntArray,
-          motor_b: IntArray, motor_phi0: FloatArray, motor_rows: IntArray, n_cd: int, driver_rows: IntArray,
-          row_scale: FloatArray, col_scale: FloatArray, q_out: FloatArray, qd_out: FloatArray, qdd_out: FloatArray,
-          iterations: IntArray, lu_out: FloatArray, piv_out: IntArray) -> tuple[int, int]:  # pragma: no cover
-    """The loop of `iterate_motion` from the assembled pose ``q0``: fills ``q_out``, ``qd_out``,
-    ``qdd_out`` (n_t, n), the corrector ``iterations`` per time and, where ``lu_out`` has n_t
-    rows, each time's factors. Returns ``(status, index)``: `_OK`, or where and why it stopped."""
+def track(q0: FloatArray, times: FloatArray, values: FloatArray, rates: FloatArray, accels: FloatArray,
+          settings: FloatArray, att: IntArray, s: FloatArray, pins: IntArray, sl: IntArray, sl_normal: FloatArray,
+          cyl: IntArray, cyl_target: FloatArray, motors: IntArray, motor_phi0: FloatArray, n_cd: int,
+          driver_rows: IntArray, row_scale: FloatArray, col_scale: FloatArray, q_out: FloatArray, qd_out: FloatArray,
+          qdd_out: FloatArray, iterations: IntArray, lu_out: FloatArray, piv_out: IntArray
+          ) -> tuple[int, int]:  # pragma: no cover - compiled
+    """The loop of `iterate_motion` from the assembled pose ``q0`` (``settings``: position
+    tolerance in m, corrector iterations, singular rcond; the tables as `_residual`'s): fills
+    ``q_out``, ``qd_out``, ``qdd_out`` (n_t, n), the corrector ``iterations`` per time and, where
+    ``lu_out`` has n_t rows, each time's factors. Returns ``(status, index)``: `_OK`, or where and
+    why it stopped."""
+    tol, max_iterations, rcond_min = settings[0], int(settings[1]), settings[2]
     n, m = q0.shape[0], row_scale.shape[0]
     n_att = s.shape[0]
     pos, As = np.empty((n_att, 2)), np.empty((n_att, 2))
@@ -326,11 +322,9 @@ def track(q0: FloatArray, times: FloatArray, values: FloatArray, rates: FloatArr
             converged = False
             count = 0
             for count in range(1, max_iterations + 1):
-                _residual(q, drive, ix, iy, it, s, pin_a, pin_b, pin_rows, sl_at, sl_guide, sl_body, sl_other,
-                          sl_normal, sl_rows, cyl_base, cyl_rod, cyl_rows, cyl_target, cyl_drive, motor_a, motor_b,
-                          motor_phi0, motor_rows, n_cd, pos, As, phi)
-                _jacobian(q, body, pos, As, pin_a, pin_b, pin_rows, sl_at, sl_guide, sl_body, sl_other, sl_normal,
-                          sl_rows, cyl_base, cyl_rod, cyl_rows, motor_a, motor_b, motor_rows, J)
+                _residual(q, drive, att, s, pins, sl, sl_normal, cyl, cyl_target, motors, motor_phi0, n_cd, pos, As,
+                          phi)
+                _jacobian(q, att, pos, As, pins, sl, sl_normal, cyl, motors, J)
                 if _factor(J, row_scale, col_scale, lu, piv, work) < rcond_min:
                     return _SINGULAR, k
                 for i in range(m):
@@ -338,9 +332,8 @@ def track(q0: FloatArray, times: FloatArray, values: FloatArray, rates: FloatArr
                 _scaled_solve(lu, piv, row_scale, col_scale, rhs, dq)
                 for i in range(n):
                     q[i] += dq[i]
-                _residual(q, drive, ix, iy, it, s, pin_a, pin_b, pin_rows, sl_at, sl_guide, sl_body, sl_other,
-                          sl_normal, sl_rows, cyl_base, cyl_rod, cyl_rows, cyl_target, cyl_drive, motor_a, motor_b,
-                          motor_phi0, motor_rows, n_cd, pos, As, phi)
+                _residual(q, drive, att, s, pins, sl, sl_normal, cyl, cyl_target, motors, motor_phi0, n_cd, pos, As,
+                          phi)
                 worst = 0.0
                 for i in range(m):
                     worst = max(worst, abs(phi[i] / row_scale[i]))
@@ -351,19 +344,15 @@ def track(q0: FloatArray, times: FloatArray, values: FloatArray, rates: FloatArr
                 return _NO_CONVERGENCE, k
             iterations[k] = count
         else:
-            _residual(q, drive, ix, iy, it, s, pin_a, pin_b, pin_rows, sl_at, sl_guide, sl_body, sl_other, sl_normal,
-                      sl_rows, cyl_base, cyl_rod, cyl_rows, cyl_target, cyl_drive, motor_a, motor_b, motor_phi0,
-                      motor_rows, n_cd, pos, As, phi)
-        _jacobian(q, body, pos, As, pin_a, pin_b, pin_rows, sl_at, sl_guide, sl_body, sl_other, sl_normal, sl_rows,
-                  cyl_base, cyl_rod, cyl_rows, motor_a, motor_b, motor_rows, J)
+            _residual(q, drive, att, s, pins, sl, sl_normal, cyl, cyl_target, motors, motor_phi0, n_cd, pos, As, phi)
+        _jacobian(q, att, pos, As, pins, sl, sl_normal, cyl, motors, J)
         if _factor(J, row_scale, col_scale, lu, piv, work) < rcond_min:
             return _SINGULAR, k
         rhs[:] = 0.0
         for i in range(driver_rows.shape[0]):
             rhs[driver_rows[i]] = rates[i, k]
         _scaled_solve(lu, piv, row_scale, col_scale, rhs, qd)
-        _gamma(q, qd, accels[:, k], ix, iy, it, pos, As, pin_a, pin_b, pin_rows, sl_at, sl_guide, sl_other,
-               sl_normal, sl_rows, cyl_base, cyl_rod, cyl_rows, cyl_drive, motor_rows, n_cd, vel, quad, rhs)
+        _gamma(q, qd, accels[:, k], att, pos, As, pins, sl, sl_normal, cyl, motors, n_cd, vel, quad, rhs)
         _scaled_solve(lu, piv, row_scale, col_scale, rhs, qdd)
         q_out[k] = q
         qd_out[k] = qd
@@ -415,26 +404,37 @@ def track_motion(system: ConstraintSystem, times: FloatArray, options: Kinematic
         return _python_states(system, iterate_motion(system, grid, opts), n_t, factors)
     q0, iterations0, (values, rates, accels) = prepare_motion(system, grid, opts)
     att = system.att
+    n_cd = int(np.count_nonzero(system.cyl_driven))
     cyl_drive = np.full(len(system.cyl_rows), -1, dtype=np.int64)
-    cyl_drive[system.cyl_driven] = np.arange(int(np.count_nonzero(system.cyl_driven)))
+    cyl_drive[system.cyl_driven] = np.arange(n_cd)
     q, qd, qdd = np.zeros((n_t, n)), np.zeros((n_t, n)), np.zeros((n_t, n))
     iterations = np.zeros(n_t, dtype=np.int64)
     lu = np.zeros((n_t if factors else 0, n, n))
     piv = np.zeros((n_t if factors else 0, n), dtype=np.int64)
     status, _ = track(
-        q0, grid, values, rates, accels, opts.position_tolerance * system.length_scale, opts.max_iterations,
-        opts.singular_rcond, np.where(att.on, att.body, -1), _index(att._ix), _index(att._iy), _index(att._it),
-        att.s, system.pin_a, system.pin_b, system.pin_rows, system.slider_at, system.slider_guide,
-        system.slider_body, system.slider_other, np.ascontiguousarray(system.slider_normal, dtype=float),
-        system.slider_rows, system.cyl_base, system.cyl_rod, system.cyl_rows,
-        np.asarray(system.cyl_locked_length, dtype=float), cyl_drive, system.motor_a, system.motor_b,
-        np.asarray(system.motor_phi0, dtype=float), system.motor_rows, int(np.count_nonzero(system.cyl_driven)),
-        system.driver_rows, system.row_scale, system.col_scale, q, qd, qdd, iterations, lu, piv)
+        q0, grid, values, rates, accels,
+        np.array([opts.position_tolerance * system.length_scale, opts.max_iterations, opts.singular_rcond]),
+        _table(np.where(att.on, att.body, -1), _index(att._ix), _index(att._iy), _index(att._it)), att.s,
+        _table(system.pin_a, system.pin_b, system.pin_rows[0::2], system.pin_rows[1::2]),
+        _table(system.slider_at, system.slider_guide, system.slider_body, system.slider_other,
+               system.slider_rows[0::2], system.slider_rows[1::2]),
+        np.ascontiguousarray(system.slider_normal, dtype=float).reshape(-1, 2),
+        _table(system.cyl_base, system.cyl_rod, system.cyl_rows, cyl_drive),
+        np.asarray(system.cyl_locked_length, dtype=float),
+        _table(system.motor_a, system.motor_b, system.motor_rows), np.asarray(system.motor_phi0, dtype=float),
+        n_cd, system.driver_rows, system.row_scale, system.col_scale, q, qd, qdd, iterations, lu, piv)
     if status != _OK:  # the Python loop meets the same trouble and says what it is
         return _python_states(system, iterate_motion(system, grid, opts), n_t, factors)
     iterations[0] = iterations0
     return TrackedMotion(q=q, qd=qd, qdd=qdd, iterations=iterations, lu=lu, piv=piv, row_scale=system.row_scale,
                          col_scale=system.col_scale)
+
+
+def _table(*columns: IntArray) -> IntArray:
+    """Integer columns side by side (n, k), C-contiguous (one array type for the kernel)."""
+    n = len(columns[0])
+    return np.ascontiguousarray(np.column_stack([np.asarray(c, dtype=np.int64).reshape(n) for c in columns])
+                                if n else np.zeros((0, len(columns)), dtype=np.int64))
 
 
 def _index(extended: IntArray) -> IntArray:
