@@ -60,7 +60,7 @@ from scipy.interpolate import CubicSpline
 
 from flexdyn.errors import ModelError, SolverError
 from flexdyn.fem.stress import section_stresses
-from flexdyn.ked.corotation import rotate_stack, rotate_triples, to_global, triple_angles, turn_matrices
+from flexdyn.ked.corotation import rotate_triples, to_global, triple_angles
 from flexdyn.ked.cubic_samples import cubic_samples
 from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
@@ -85,7 +85,7 @@ from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion
 FloatArray = NDArray[np.float64]
 Frame = Literal["co-rotated", "global"]
 
-__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times"]
+__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times", "release_instants"]
 
 def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
     """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
@@ -235,9 +235,10 @@ def prepared_states(
     cylinder_damping: FloatArray | None = None,
     like: list[StructureState] | None = None,
 ) -> list[StructureState]:
-    """The structures KED integrates, at the rigid grid samples ``rows``: assembled (batched),
-    stiffened by the geometric stiffness of the kineto-static forces (and, co-rotated, the
-    centrifugal softening), and turned into co-rotated coordinates (`frame`);
+    """The structures KED integrates, at the rigid grid samples ``rows``: assembled (batched) in
+    `frame` (co-rotated: in body axes from the start, every state sharing the one constant
+    `InstantaneousStructure.body_mass`), stiffened by the geometric stiffness of the
+    kineto-static forces (and, co-rotated, the centrifugal softening);
     ``cylinder_damping`` (N s/m per flexible cylinder) adds the dashpots' ``C``.
 
     ``like`` (with ``geometric=False``): the same instants prepared with the geometric stiffness
@@ -245,26 +246,46 @@ def prepared_states(
     for bit (the geometric stiffness changes ``K`` alone), so only ``K`` is assembled."""
     q = rigid.q[rows]
     if like is not None and not geometric:  # the same structure but for K_geo: K alone is assembled
-        K = structure.stiffness_along(q, cylinder_stiffness=structure.cylinder_stiffness_along(q))
-        if frame == "co-rotated":
-            K = turn_matrices(structure, K, q)
+        K = structure.stiffness_along(q, cylinder_stiffness=structure.cylinder_stiffness_along(q), frame=frame)
         return [dataclasses.replace(st, K=K[i]) for i, st in enumerate(like)]
     scales = rigid.mass_model.force_scale(rigid.time[rows]) if len(structure.force_att) else np.zeros((0, len(rows)))
     force_scales = scales.T if len(scales) else None
-    # on the stacks over the instants throughout (`StackedStates`); the states are views of them
+    # on the stacks over the instants throughout (`StackedStates`), assembled in the frame
+    # itself (co-rotated: one shared M); the states are views of them
     stack = structure.stacked_states(
         q, rigid.qd[rows], rigid.qdd[rows], rigid.time[rows],
         force_scales=force_scales, cylinder_stiffness=structure.cylinder_stiffness_along(q),
-        cylinder_damping=cylinder_damping,
+        cylinder_damping=cylinder_damping, frame=frame,
     )
     if geometric:
-        K_geo = geometric_stiffness_along(structure, rigid, rows, quasi_static_stacked(stack.K, stack.T, stack.P), force_scales)
+        z_static = quasi_static_stacked(stack.K, stack.T, stack.P, stack.free_dofs)  # the frame's; the member forces want it global
+        if frame == "co-rotated":
+            z_static = to_global(structure, q, z_static)
+        stack.K += geometric_stiffness_along(structure, rigid, rows, z_static, force_scales, frame=frame)
         if frame == "co-rotated" and centrifugal:
-            K_geo += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
-        stack.K = stack.K + K_geo
-    if frame == "co-rotated":
-        stack = rotate_stack(structure, stack, q)
+            stack.K += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
     return stack.as_list()
+
+
+def _strain_energy(instant: dict[str, Any]) -> float:
+    """``z_q^T K z_q / 2`` of a prepared instant's quasi-static response ``z_q`` (J), kept on it:
+    every run through the instant needs it (its divergence watch's allowance)."""
+    if "strain_energy" not in instant:
+        zq = instant["static"][0]
+        instant["strain_energy"] = float(0.5 * zq @ instant["state"].K @ zq)
+    return float(instant["strain_energy"])
+
+
+def release_instants(cache: dict[str, Any], flexible: str | Sequence[str], *, geometric: bool) -> int:
+    """Forget ``cache``'s prepared instants of one structure (a flexibility choice, with or
+    without the geometric stiffness), for a caller whose later runs on the cache need them no
+    more (their memory: ~100 kB an instant of a 57-DOF structure). Returns how many it forgot.
+    A later run of that structure prepares them again, with the same values."""
+    flex_key = flexible if isinstance(flexible, str) else tuple(flexible)
+    instants = cache.get("instants", {})
+    gone = [key for key in instants if key[0] == flex_key and key[2] == geometric]
+    count = sum(len(instants.pop(key)) for key in gone)
+    return count
 
 
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
@@ -676,7 +697,7 @@ def _run(
             opts.setdefault("static_correction", True)
     energy = {"energy_load_work_J": 0.0, "energy_switch_gain_J": 0.0}
     if solver == "modal":  # the divergence watch's allowance: the quasi-static strain energy
-        opts.setdefault("energy_scale", float(max(0.5 * zq @ st.K @ zq for zq, st in zip(z_qs, states))))
+        opts.setdefault("energy_scale", max(_strain_energy(known[float(t)]) for t in seg_t))
     growth = 0.0
     if solver == "newmark":
         opts.setdefault("n_frequencies", min(o.n_frequencies, states[0].T.shape[1]))
