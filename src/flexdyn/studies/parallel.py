@@ -20,6 +20,7 @@ What the pool guarantees:
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import pickle
@@ -249,6 +250,11 @@ class WorkerPool:
                 # Python >= 3.12 warns on fork with other threads alive; ours are OpenBLAS's idle
                 # pool, which re-initialises in the child (pthread_atfork)
                 warnings.filterwarnings("ignore", message=".*use of fork\\(\\) may lead to deadlocks", category=DeprecationWarning)
+                # the objects alive now go to the collector's permanent generation until the
+                # workers are started: a worker's collections then never write to (and so copy)
+                # the pages it shares with this process (~10 000 page faults fewer in the forging
+                # study's two workers, docs/decisions.md)
+                gc.freeze()
                 try:
                     for _ in range(self.workers):
                         ours, theirs = ctx.Pipe()
@@ -261,6 +267,8 @@ class WorkerPool:
                 except BaseException:
                     self.close()
                     raise
+                finally:
+                    gc.unfreeze()
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, *_: object) -> None:
