@@ -169,20 +169,41 @@ def remove_partial_outputs() -> None:
         _LIVE_PARTIALS.discard(work)
 
 
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
 @contextmanager
 def signals_held() -> Iterator[None]:
     """Hold SIGINT and SIGTERM for the block: they are delivered (and raise) when it ends.
 
-    Only the main thread receives Python signal handlers, so elsewhere this is a no-op.
+    Blocking them in this thread is not enough: the kernel gives a process's signal to any
+    thread that does not block it (BLAS's pool), and Python then runs its handler in the main
+    thread at once, inside the block. So for the block the Python handlers only note the
+    signal; the previous handlers take it when the block ends. Only the main thread receives
+    Python signal handlers, so elsewhere this is a no-op.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    noted: list[int] = []
+
+    def note(signum: int, frame: object) -> None:
+        noted.append(signum)
+
+    previous = {}
+    for signum in _HELD:
+        handler = signal.getsignal(signum)
+        if handler is not None:  # None: installed outside Python, left alone
+            previous[signum] = signal.signal(signum, note)
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(_HELD))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a signal blocked here is noted now
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        for number in dict.fromkeys(noted):
+            signal.raise_signal(number)  # to the handler it was meant for
 
 
 @contextmanager
