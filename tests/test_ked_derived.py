@@ -17,7 +17,7 @@ import pytest
 import scipy.linalg as sla
 
 from flexdyn.errors import SolverError
-from flexdyn.ked.linalg import cholesky_solves, lower_inverses, stacked
+from flexdyn.ked.linalg import cholesky_inverses, cholesky_solves, stacked
 from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import (
     mass_factor_inverses,
@@ -79,22 +79,27 @@ def test_prepared_states_stack_without_copies() -> None:
             np.testing.assert_array_equal(s, np.stack([getattr(st, field) for st in part]))
 
 
-def test_triangular_helpers_against_scipy(slider_crank) -> None:  # type: ignore[no-untyped-def]
+def test_cholesky_helpers_against_scipy(slider_crank) -> None:  # type: ignore[no-untyped-def]
     *_, states = slider_crank
     Mr = np.stack([_reduced(st)[1] for st in states])
-    L = np.linalg.cholesky(Mr)
-    Li = lower_inverses(L)
+    Li, bad = cholesky_inverses(Mr)
     B = np.stack([st.T.T @ np.stack([st.P, st.P_gravity], axis=1) for st in states])
-    X = cholesky_solves(L, B)
+    X, bad_x = cholesky_solves(Mr, B)
+    assert bad is None and bad_x is None
     n = Mr.shape[1]
-    for l, li, a, b, x in zip(L, Li, Mr, B, X):
+    for li, a, b, x in zip(Li, Mr, B, X):
         assert np.all(np.triu(li, 1) == 0.0)  # lower triangular exactly
-        # trtri: |L^-1 L - I| <~ n eps cond(L) (backward error of the triangular inverse)
+        l = sla.cholesky(a, lower=True)
+        # the factor and its triangular inverse are backward stable: |L^-1 L - I| <~ n eps cond(L)
         cond_l = np.linalg.cond(l)
         np.testing.assert_allclose(li @ l, np.eye(n), rtol=0, atol=SAFETY * n * EPS * cond_l)
         # Cholesky solve: relative error <~ n eps cond(A) (cond(A) = cond(L)^2)
         ref = sla.solve(a, b, assume_a="pos")
         assert np.max(np.abs(x - ref)) <= SAFETY * n * EPS * cond_l**2 * np.max(np.abs(ref))
+    # the first matrix that is not positive definite is the one named
+    bent = Mr.copy()
+    bent[2, 0, 0] = -1.0
+    assert cholesky_inverses(bent)[1] == 2 and cholesky_solves(bent, B)[1] == 2
 
 
 def test_static_responses_are_the_dense_constrained_solve(slider_crank) -> None:  # type: ignore[no-untyped-def]

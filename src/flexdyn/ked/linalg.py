@@ -23,7 +23,7 @@ VIEW_BYTES = 8192
 #: eigenvalues omega^2 above -NEG_TOL * max(omega^2) count as round-off of a zero mode
 NEG_TOL = 1e-10
 
-__all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT", "stacked", "cholesky_solves", "lower_inverses"]
+__all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT", "stacked", "cholesky_solves", "cholesky_inverses"]
 
 
 def stacked(arrays: Sequence[FloatArray]) -> FloatArray:
@@ -47,26 +47,36 @@ def stacked(arrays: Sequence[FloatArray]) -> FloatArray:
     return np.lib.stride_tricks.as_strided(first, shape=(len(arrays), *shape), strides=(step, *strides), writeable=False)
 
 
-def cholesky_solves(L: FloatArray, B: FloatArray) -> FloatArray:
-    """``A^-1 B`` for each matrix of the stack ``A = L L^T`` (``L`` lower Cholesky factors,
-    ``np.linalg.cholesky``), ``B`` (n_s, r, k): two triangular solves (LAPACK ``dpotrs``) per
-    matrix (numpy has no batched triangular solve: its general solve costs 6x as much)."""
+def cholesky_solves(A: FloatArray, B: FloatArray) -> tuple[FloatArray, int | None]:
+    """``A^-1 B`` for each symmetric positive definite matrix of the stack ``A`` (n_s, r, r),
+    ``B`` (n_s, r, k): LAPACK's Cholesky factorisation and its two triangular solves per matrix
+    (numpy has no batched triangular solve: its general solves cost 6x as much). Also the index
+    of the first matrix that is not positive definite (None if all are; from it on, X is not set)."""
     X = np.empty_like(B)
-    for i, (l, b) in enumerate(zip(L, B)):
-        X[i], _ = lapack.dpotrs(l.T, b, lower=0)  # l.T: Fortran-ordered, its upper triangle L^T
-    return X
+    for i, (a, b) in enumerate(zip(A, B)):
+        # a.T is Fortran-ordered (no copy to reorder it); its upper triangle is a's lower one
+        c, info = lapack.dpotrf(a.T, lower=0, clean=0)
+        if info != 0:
+            return X, i
+        X[i], _ = lapack.dpotrs(c, b, lower=0)
+    return X, None
 
 
-def lower_inverses(L: FloatArray) -> FloatArray:
-    """``L^-1`` of each lower-triangular matrix of the stack (LAPACK ``dtrtri``: a third of a
-    general inverse's work, lower-triangular exactly)."""
-    out = np.empty_like(L)
-    for i, l in enumerate(L):
-        # l.T is Fortran-ordered and upper triangular (L^T): its inverse is (L^-1)^T, Fortran-
-        # ordered, so out[i] = its transpose is L^-1 without a reordering copy
-        u, _ = lapack.dtrtri(l.T, lower=0)
+def cholesky_inverses(A: FloatArray) -> tuple[FloatArray, int | None]:
+    """``L^-1`` of the lower Cholesky factor ``L`` (``A = L L^T``) of each symmetric positive
+    definite matrix of the stack ``A`` (n_s, r, r): LAPACK's factorisation and triangular
+    inverse (a third of a general inverse's work; lower-triangular exactly). Also the index of
+    the first matrix that is not positive definite (None if all are)."""
+    out = np.zeros_like(A)
+    for i, a in enumerate(A):
+        # the upper factor U = L^T of a.T (Fortran-ordered), inverted in place: U^-1 = (L^-1)^T,
+        # Fortran-ordered, so its transpose is L^-1 in C order without a reordering copy
+        c, info = lapack.dpotrf(a.T, lower=0, clean=1)
+        if info != 0:
+            return out, i
+        u, _ = lapack.dtrtri(c, lower=0, overwrite_c=1)
         out[i] = u.T
-    return out
+    return out, None
 
 
 def dense(A: Matrix) -> FloatArray:

@@ -66,7 +66,7 @@ from flexdyn.ked.given_state import ked_part_states, read_ked_state
 from flexdyn.ked.geometric import centrifugal_softening_along, geometric_stiffness_along, quasi_static_stacked
 from flexdyn.ked.fields import ked_fields
 from flexdyn.ked.integrate import integrate
-from flexdyn.ked.linalg import cholesky_solves, lower_inverses, stacked
+from flexdyn.ked.linalg import cholesky_inverses, cholesky_solves, stacked
 from flexdyn.ked.options import KedOptions
 from flexdyn.ked.point_frames import AttachmentFrames, attachment_frames
 from flexdyn.ked.reactions import constraint_forces, split_reactions
@@ -108,14 +108,16 @@ def reduced_stiffness(states: list[StructureState]) -> FloatArray:
     return _reduce(_stack(states, "T"), _stack(states, "K"))
 
 
-def _cholesky(A: FloatArray, states: list[StructureState]) -> FloatArray:
-    try:
-        return np.asarray(np.linalg.cholesky(A))
-    except np.linalg.LinAlgError as exc:
-        bad = next((s.label for s, a in zip(states, A) if np.linalg.eigvalsh(a)[0] <= 0), "?")
+def _definite(result: tuple[FloatArray, int | None], states: list[StructureState]) -> FloatArray:
+    """The value of a batched Cholesky step (`flexdyn.ked.linalg.cholesky_solves`,
+    `cholesky_inverses`), or `SolverError` naming the first state whose matrix is not positive
+    definite."""
+    value, bad = result
+    if bad is not None:
         raise SolverError(
-            f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode or a massless DOF"
-        ) from exc
+            f"the instantaneous structure is not positive definite at {states[bad].label}: a free (mechanism) mode or a massless DOF"
+        )
+    return value
 
 
 def static_responses(states: list[StructureState], Kr: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -126,14 +128,14 @@ def static_responses(states: list[StructureState], Kr: FloatArray | None = None)
     Kr = _reduce(T, _stack(states, "K")) if Kr is None else Kr
     P, Pg = _stack(states, "P"), _stack(states, "P_gravity")
     rhs = np.stack([P, Pg, Pg + _stack(states, "P_external")], axis=2)  # (n_s, n, 3)
-    z = T @ cholesky_solves(_cholesky(Kr, states), np.transpose(T, (0, 2, 1)) @ rhs)
+    z = T @ _definite(cholesky_solves(Kr, np.transpose(T, (0, 2, 1)) @ rhs), states)
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
 def mass_factor_inverses(states: list[StructureState]) -> FloatArray:
     """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``
     (triangular inverses: lower-triangular exactly)."""
-    return lower_inverses(_cholesky(_reduce(_stack(states, "T"), _stack(states, "M")), states))
+    return _definite(cholesky_inverses(_reduce(_stack(states, "T"), _stack(states, "M"))), states)
 
 
 def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Linv: FloatArray | None = None
