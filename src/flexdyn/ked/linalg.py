@@ -29,9 +29,12 @@ __all__ = ["modes", "factorize", "static_solver", "dense", "DENSE_LIMIT", "stack
 def stacked(arrays: Sequence[FloatArray]) -> FloatArray:
     """``np.stack(arrays)``, without the copy where the arrays are equally spaced views of one
     buffer (the per-instant views of a stack, `StackedStates.as_list`, or every other of them):
-    then a read-only view of those same entries. Arrays under `VIEW_BYTES` are copied: reading
+    then a read-only view of those same entries; the same array every time: a read-only
+    broadcast view of it (stride 0). Arrays under `VIEW_BYTES` are copied: reading
     an array's address costs more than copying it (1.5 us; a 57 x 57 matrix copies in 4)."""
     first = arrays[0]
+    if len(arrays) >= 2 and all(a is first for a in arrays):  # one shared array (the co-rotated M)
+        return np.broadcast_to(first, (len(arrays), *first.shape))
     base = first.base
     if len(arrays) < 2 or base is None or first.nbytes < VIEW_BYTES:
         return np.stack(arrays)

@@ -87,17 +87,74 @@ Frame = Literal["co-rotated", "global"]
 
 __all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times"]
 
-def _reduce(T: FloatArray, A: FloatArray) -> FloatArray:
-    """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n)."""
-    Ar = np.transpose(T, (0, 2, 1)) @ A @ T
-    Ar += np.transpose(Ar, (0, 2, 1))  # numpy copies the overlapping operand first
-    Ar *= 0.5  # the same bits as 0.5 * (Ar + Ar^T), without its two temporaries
-    return np.asarray(Ar)
+def _free_dofs(states: list[StructureState]) -> NDArray[np.int64] | None:
+    """The states' common `StructureState.free_dofs` (T's first columns their unit vectors), or
+    None where they are not known or not the same for all."""
+    free = states[0].free_dofs
+    if free is None or len(free) == 0:
+        return None
+    for s in states:
+        if s.free_dofs is not free and (s.free_dofs is None or not np.array_equal(s.free_dofs, free)):
+            return None
+    return np.asarray(free, dtype=np.int64)
+
+
+def _held(T: FloatArray, free: NDArray[np.int64]) -> tuple[NDArray[np.int64], FloatArray]:
+    """The DOFs a joint holds and T's other columns on them, ``U`` (n_s, n_held, r - n_free):
+    ``T = [E_free, E_held U]`` (``E``: unit columns of those DOFs)."""
+    held = np.setdiff1d(np.arange(T.shape[1]), free)
+    return held, T[:, held, len(free):]
+
+
+def _reduce(T: FloatArray, A: FloatArray, free: NDArray[np.int64] | None = None) -> FloatArray:
+    """``T^T A T`` (symmetrised) of stacks ``T`` (n_s, n, r), ``A`` (n_s, n, n; a broadcast view of
+    one matrix where the states share it). With ``free`` (`_free_dofs`): ``[[A_ff, A_fh U],
+    [U^T A_hf, U^T A_hh U]]``, the free DOFs' part gathered, the products on the held DOFs alone
+    (17 of 57 on the forging structure: a tenth of the dense products)."""
+    if free is None:
+        Ar = np.transpose(T, (0, 2, 1)) @ A @ T
+        Ar += np.transpose(Ar, (0, 2, 1))  # numpy copies the overlapping operand first
+        Ar *= 0.5  # the same bits as 0.5 * (Ar + Ar^T), without its two temporaries
+        return np.asarray(Ar)
+    m, (ns, _, r) = len(free), T.shape
+    held, U = _held(T, free)
+    A = A[:1] if A.strides[0] == 0 else A  # one shared matrix: its blocks once, broadcast
+    Ar = np.empty((ns, r, r))
+    Aff = A[:, free[:, None], free]
+    Ar[:, :m, :m] = Aff
+    Ar[:, :m, :m] += np.transpose(Aff, (0, 2, 1))
+    Ar[:, :m, :m] *= 0.5
+    Afh = A[:, free[:, None], held] @ U
+    Ar[:, :m, m:] = Afh
+    Ar[:, m:, :m] = np.transpose(Afh, (0, 2, 1))
+    Ahh = np.transpose(U, (0, 2, 1)) @ A[:, held[:, None], held] @ U
+    Ar[:, m:, m:] = 0.5 * (Ahh + np.transpose(Ahh, (0, 2, 1)))
+    return Ar
+
+
+def _times_T(T: FloatArray, X: FloatArray, free: NDArray[np.int64] | None) -> FloatArray:
+    """``T X`` of stacks ``T`` (n_s, n, r), ``X`` (n_s, r, k): with ``free`` the free DOFs' rows
+    are X's first rows, the held DOFs' ``U X_rest``."""
+    if free is None:
+        return np.asarray(T @ X)
+    held, U = _held(T, free)
+    out = np.empty((T.shape[0], T.shape[1], X.shape[2]))
+    out[:, free, :] = X[:, : len(free), :]
+    out[:, held, :] = U @ X[:, len(free) :, :]
+    return out
+
+
+def _T_times(T: FloatArray, B: FloatArray, free: NDArray[np.int64] | None) -> FloatArray:
+    """``T^T B`` of stacks ``T`` (n_s, n, r), ``B`` (n_s, n, k) (with ``free`` as `_times_T`)."""
+    if free is None:
+        return np.asarray(np.transpose(T, (0, 2, 1)) @ B)
+    held, U = _held(T, free)
+    return np.concatenate([B[:, free, :], np.transpose(U, (0, 2, 1)) @ B[:, held, :]], axis=1)
 
 
 def _stack(states: list[StructureState], field: str) -> FloatArray:
     """The states' ``field`` stacked: a view where they are consecutive views of one stack
-    (`flexdyn.ked.linalg.stacked`; a batch of `prepared_states` is), else a copy."""
+    (`flexdyn.ked.linalg.stacked`; a batch of `prepared_states` is) or one shared array, else a copy."""
     return stacked([getattr(s, field) for s in states])
 
 
@@ -105,7 +162,7 @@ def reduced_stiffness(states: list[StructureState]) -> FloatArray:
     """``T^T K T`` (symmetrised) of every state, (n_s, r, r): what `static_responses` and
     `natural_modes` both reduce (either takes it given, so an instant needing both reduces once;
     each instant's product is its own, whatever the batch)."""
-    return _reduce(_stack(states, "T"), _stack(states, "K"))
+    return _reduce(_stack(states, "T"), _stack(states, "K"), _free_dofs(states))
 
 
 def _definite(result: tuple[FloatArray, int | None], states: list[StructureState]) -> FloatArray:
@@ -124,18 +181,18 @@ def static_responses(states: list[StructureState], Kr: FloatArray | None = None)
     """Static responses ``K^-1 P``, ``K^-1 P_gravity``, ``K^-1 (P_gravity + P_external)`` of
     every state (batched Cholesky of ``T^T K T``, or of ``Kr``: their `reduced_stiffness`, and
     its triangular solves), each (n_states, n_dof)."""
-    T = _stack(states, "T")
-    Kr = _reduce(T, _stack(states, "K")) if Kr is None else Kr
+    T, free = _stack(states, "T"), _free_dofs(states)
+    Kr = _reduce(T, _stack(states, "K"), free) if Kr is None else Kr
     P, Pg = _stack(states, "P"), _stack(states, "P_gravity")
     rhs = np.stack([P, Pg, Pg + _stack(states, "P_external")], axis=2)  # (n_s, n, 3)
-    z = T @ _definite(cholesky_solves(Kr, np.transpose(T, (0, 2, 1)) @ rhs), states)
+    z = _times_T(T, _definite(cholesky_solves(Kr, _T_times(T, rhs, free)), states), free)
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
 def mass_factor_inverses(states: list[StructureState]) -> FloatArray:
     """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``
     (triangular inverses: lower-triangular exactly)."""
-    return _definite(cholesky_inverses(_reduce(_stack(states, "T"), _stack(states, "M"))), states)
+    return _definite(cholesky_inverses(_reduce(_stack(states, "T"), _stack(states, "M"), _free_dofs(states))), states)
 
 
 def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Linv: FloatArray | None = None
@@ -143,16 +200,18 @@ def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Li
     """Natural angular frequencies (rad/s) and mass-normalised modes (in the full coordinates) of
     every state: batched Cholesky of ``T^T M T`` and the standard symmetric eigenproblem of
     ``L^-1 (T^T K T) L^-T`` (``Kr``: the states' `reduced_stiffness`, ``Linv`` their
-    `mass_factor_inverses`, if known). Without ``Kr`` the problem is reduced by ``W = T L^-T``
-    at once, ``W^T K W``, and the modes are ``W V``: the same products in fewer operations
-    (no ``T^T K T``, one product less for the modes)."""
-    T = _stack(states, "T")
+    `mass_factor_inverses`, if known). Without ``Kr`` and the free DOFs (`_free_dofs`), the
+    problem is reduced by ``W = T L^-T`` at once, ``W^T K W``, and the modes are ``W V``: the
+    same products in fewer operations (no ``T^T K T``, one product less for the modes)."""
+    T, free = _stack(states, "T"), _free_dofs(states)
     Linv = mass_factor_inverses(states) if Linv is None else Linv
     LinvT = np.transpose(Linv, (0, 2, 1))
-    if Kr is None:
+    by_W = Kr is None and free is None
+    if by_W:
         W = T @ LinvT
         A = _reduce(W, _stack(states, "K"))
     else:
+        Kr = _reduce(T, _stack(states, "K"), free) if Kr is None else Kr
         A = Linv @ Kr @ LinvT
         A += np.transpose(A, (0, 2, 1))  # symmetrised in place (the bits of 0.5 * (A + A^T))
         A *= 0.5
@@ -160,7 +219,7 @@ def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Li
     if np.any(lam[:, 0] <= 0):
         bad = states[int(np.argmax(lam[:, 0] <= 0))].label
         raise SolverError(f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode")
-    phi = W @ V if Kr is None else T @ (LinvT @ V)
+    phi = W @ V if by_W else _times_T(T, LinvT @ V, free)
     omega = np.sqrt(np.clip(lam, 0.0, None))
     return [(omega[i], phi[i]) for i in range(len(states))]
 
