@@ -211,11 +211,11 @@ def test_the_cache_keeps_no_mass_factors_and_drops_the_reduced_stiffness_with_th
 
 
 def test_the_reduction_by_the_free_dofs_is_the_dense_product() -> None:
-    """With `StructureState.free_dofs` (T's first columns their unit vectors) ``T^T A T``, ``T X``
-    and ``T^T B`` gather the free DOFs' entries and multiply on the held DOFs alone: the dense
-    products' values to round-off (each entry a sum of at most n products: n eps of the sum of
+    """With `StructureState.free_dofs` (T's first columns their unit vectors) ``T^T A T`` gathers
+    the free DOFs' entries and multiplies on the held DOFs alone: the dense products' values to
+    round-off (each entry a sum of at most n products: n eps of the sum of
     the magnitudes), the forging structure's stiffness and its one shared mass matrix."""
-    from flexdyn.ked.simulate import _free_dofs, _reduce, _T_times, _times_T
+    from flexdyn.ked.simulate import _free_dofs, _reduce
 
     mech = load_mechanism(EXAMPLES / "forging_dds.toml")
     rigid = solve_rigid_motion(mech, "lifting")
@@ -230,8 +230,3 @@ def test_the_reduction_by_the_free_dofs_is_the_dense_product() -> None:
         bound = SAFETY * n * EPS * (np.abs(np.transpose(T, (0, 2, 1))) @ np.abs(A) @ np.abs(T))
         assert np.all(np.abs(_reduce(T, A, free) - dense) <= bound), field
     assert stacked([st.M for st in states]).strides[0] == 0  # the shared mass matrix, not copied
-    X = np.stack([np.outer(np.arange(T.shape[2]), [1.0, -2.0]) + 1.0 for _ in states])
-    np.testing.assert_allclose(_times_T(T, X, free), T @ X, rtol=0, atol=SAFETY * n * EPS * np.max(np.abs(T) @ np.abs(X)))
-    B = np.stack([np.stack([st.P, st.P_gravity], axis=1) for st in states])
-    np.testing.assert_allclose(_T_times(T, B, free), np.transpose(T, (0, 2, 1)) @ B, rtol=0,
-                               atol=SAFETY * n * EPS * np.max(np.abs(np.transpose(T, (0, 2, 1))) @ np.abs(B)))

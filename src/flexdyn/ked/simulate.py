@@ -132,26 +132,6 @@ def _reduce(T: FloatArray, A: FloatArray, free: NDArray[np.int64] | None = None)
     return Ar
 
 
-def _times_T(T: FloatArray, X: FloatArray, free: NDArray[np.int64] | None) -> FloatArray:
-    """``T X`` of stacks ``T`` (n_s, n, r), ``X`` (n_s, r, k): with ``free`` the free DOFs' rows
-    are X's first rows, the held DOFs' ``U X_rest``."""
-    if free is None:
-        return np.asarray(T @ X)
-    held, U = _held(T, free)
-    out = np.empty((T.shape[0], T.shape[1], X.shape[2]))
-    out[:, free, :] = X[:, : len(free), :]
-    out[:, held, :] = U @ X[:, len(free) :, :]
-    return out
-
-
-def _T_times(T: FloatArray, B: FloatArray, free: NDArray[np.int64] | None) -> FloatArray:
-    """``T^T B`` of stacks ``T`` (n_s, n, r), ``B`` (n_s, n, k) (with ``free`` as `_times_T`)."""
-    if free is None:
-        return np.asarray(np.transpose(T, (0, 2, 1)) @ B)
-    held, U = _held(T, free)
-    return np.concatenate([B[:, free, :], np.transpose(U, (0, 2, 1)) @ B[:, held, :]], axis=1)
-
-
 def _stack(states: list[StructureState], field: str) -> FloatArray:
     """The states' ``field`` stacked: a view where they are consecutive views of one stack
     (`flexdyn.ked.linalg.stacked`; a batch of `prepared_states` is) or one shared array, else a copy."""
@@ -185,7 +165,7 @@ def static_responses(states: list[StructureState], Kr: FloatArray | None = None)
     Kr = _reduce(T, _stack(states, "K"), free) if Kr is None else Kr
     P, Pg = _stack(states, "P"), _stack(states, "P_gravity")
     rhs = np.stack([P, Pg, Pg + _stack(states, "P_external")], axis=2)  # (n_s, n, 3)
-    z = _times_T(T, _definite(cholesky_solves(Kr, _T_times(T, rhs, free)), states), free)
+    z = T @ _definite(cholesky_solves(Kr, np.transpose(T, (0, 2, 1)) @ rhs), states)
     return z[:, :, 0], z[:, :, 1], z[:, :, 2]
 
 
@@ -219,7 +199,7 @@ def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Li
     if np.any(lam[:, 0] <= 0):
         bad = states[int(np.argmax(lam[:, 0] <= 0))].label
         raise SolverError(f"the instantaneous structure is not positive definite at {bad}: a free (mechanism) mode")
-    phi = W @ V if by_W else _times_T(T, LinvT @ V, free)
+    phi = W @ V if by_W else T @ (LinvT @ V)  # (gathering the free DOFs' rows is no faster)
     omega = np.sqrt(np.clip(lam, 0.0, None))
     return [(omega[i], phi[i]) for i in range(len(states))]
 
