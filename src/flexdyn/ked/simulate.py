@@ -85,7 +85,7 @@ from flexdyn.rigid.simulate import RigidMotion, solve_rigid_motion
 FloatArray = NDArray[np.float64]
 Frame = Literal["co-rotated", "global"]
 
-__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times"]
+__all__ = ["simulate_ked", "KedRun", "run_ked", "run_ked_checked", "with_reactions", "segment_times", "release_instants"]
 
 def _free_dofs(states: list[StructureState]) -> NDArray[np.int64] | None:
     """The states' common `StructureState.free_dofs` (T's first columns their unit vectors), or
@@ -306,6 +306,27 @@ def prepared_states(
         if frame == "co-rotated" and centrifugal:
             stack.K += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
     return stack.as_list()
+
+
+def _strain_energy(instant: dict[str, Any]) -> float:
+    """``z_q^T K z_q / 2`` of a prepared instant's quasi-static response ``z_q`` (J), kept on it:
+    every run through the instant needs it (its divergence watch's allowance)."""
+    if "strain_energy" not in instant:
+        zq = instant["static"][0]
+        instant["strain_energy"] = float(0.5 * zq @ instant["state"].K @ zq)
+    return float(instant["strain_energy"])
+
+
+def release_instants(cache: dict[str, Any], flexible: str | Sequence[str], *, geometric: bool) -> int:
+    """Forget ``cache``'s prepared instants of one structure (a flexibility choice, with or
+    without the geometric stiffness), for a caller whose later runs on the cache need them no
+    more (their memory: ~100 kB an instant of a 57-DOF structure). Returns how many it forgot.
+    A later run of that structure prepares them again, with the same values."""
+    flex_key = flexible if isinstance(flexible, str) else tuple(flexible)
+    instants = cache.get("instants", {})
+    gone = [key for key in instants if key[0] == flex_key and key[2] == geometric]
+    count = sum(len(instants.pop(key)) for key in gone)
+    return count
 
 
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
@@ -717,7 +738,7 @@ def _run(
             opts.setdefault("static_correction", True)
     energy = {"energy_load_work_J": 0.0, "energy_switch_gain_J": 0.0}
     if solver == "modal":  # the divergence watch's allowance: the quasi-static strain energy
-        opts.setdefault("energy_scale", float(max(0.5 * zq @ st.K @ zq for zq, st in zip(z_qs, states))))
+        opts.setdefault("energy_scale", max(_strain_energy(known[float(t)]) for t in seg_t))
     growth = 0.0
     if solver == "newmark":
         opts.setdefault("n_frequencies", min(o.n_frequencies, states[0].T.shape[1]))
