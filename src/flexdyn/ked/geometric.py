@@ -64,69 +64,87 @@ def quasi_static_stacked(K: FloatArray, T: FloatArray, P: FloatArray, free_dofs:
     free = np.zeros(0, dtype=np.int64) if free_dofs is None else np.asarray(free_dofs, dtype=np.int64)
     held = np.setdiff1d(np.arange(n), free)
     z = np.empty(P.shape)
-    try:
-        _quasi_static(np.ascontiguousarray(K, dtype=np.float64), np.ascontiguousarray(T, dtype=np.float64),
-                      np.ascontiguousarray(P, dtype=np.float64), free, held, z)
-    except np.linalg.LinAlgError as exc:
+    if not _quasi_static(np.ascontiguousarray(K, dtype=np.float64), np.ascontiguousarray(T, dtype=np.float64),
+                         np.ascontiguousarray(P, dtype=np.float64), free, held, z):
         raise SolverError("the instantaneous structure's stiffness T^T K T is not positive definite: "
-                          "a free (mechanism) mode") from exc
+                          "a free (mechanism) mode")
     return z
 
 
 @numba.njit(cache=True, nogil=True)
 def _quasi_static(K: FloatArray, T: FloatArray, P: FloatArray, free: NDArray[np.int64], held: NDArray[np.int64],
-                  z: FloatArray) -> None:  # pragma: no cover (compiled)
+                  z: FloatArray) -> bool:  # pragma: no cover (compiled)
     """``z[k] = T_k (T_k^T K_k T_k)^-1 T_k^T P_k`` with ``T_k = [E_free, E_held U_k]`` (``E`` the
-    unit columns of those DOFs): ``T^T K T = [[K_ff, K_fh U], [U^T K_hf, U^T K_hh U]]``, its
-    Cholesky ``L L^T`` (the lower triangle), forward and back substitution."""
+    unit columns of those DOFs): ``T^T K T = [[K_ff, K_fh U], [U^T K_hf, U^T K_hh U]]`` (its lower
+    triangle), its Cholesky ``L L^T`` in place, forward and back substitution. Loops only (no
+    BLAS or LAPACK binding: a few seconds less of first compilation; the products are small).
+    False where a matrix is not positive definite (``z`` then incomplete)."""
     ns, n, r = T.shape
     nf, nh = len(free), len(held)
     rh = r - nf
     A = np.empty((r, r))
-    U = np.empty((nh, rh))
-    Kh = np.empty((nh, nh))
-    Kfh = np.empty((nf, nh))
+    KU = np.empty((nh, rh))
     b = np.empty(r)
     for k in range(ns):
         Kk, Tk, Pk = K[k], T[k], P[k]
-        for i in range(nh):
-            for c in range(rh):
-                U[i, c] = Tk[held[i], nf + c]
-            for j in range(nh):
-                Kh[i, j] = Kk[held[i], held[j]]
-        for i in range(nf):
-            for j in range(nf):
+        for i in range(nf):  # K_ff, lower triangle
+            for j in range(i + 1):
                 A[i, j] = Kk[free[i], free[j]]
-            for j in range(nh):
-                Kfh[i, j] = Kk[free[i], held[j]]
-        A[:nf, nf:] = Kfh @ U
-        A[nf:, :nf] = A[:nf, nf:].T
-        A[nf:, nf:] = U.T @ (Kh @ U)
-        L = np.linalg.cholesky(A)
+        for i in range(nh):  # K_hh U
+            for c in range(rh):
+                acc = 0.0
+                for j in range(nh):
+                    acc += Kk[held[i], held[j]] * Tk[held[j], nf + c]
+                KU[i, c] = acc
+        for c in range(rh):
+            for j in range(nf):  # (K_fh U)^T = U^T K_hf
+                acc = 0.0
+                for i in range(nh):
+                    acc += Tk[held[i], nf + c] * Kk[held[i], free[j]]
+                A[nf + c, j] = acc
+            for d in range(c + 1):  # U^T K_hh U
+                acc = 0.0
+                for i in range(nh):
+                    acc += Tk[held[i], nf + c] * KU[i, d]
+                A[nf + c, nf + d] = acc
+        for j in range(r):  # Cholesky, lower, in place
+            d = A[j, j]
+            for l in range(j):
+                d -= A[j, l] * A[j, l]
+            if not d > 0.0:
+                return False
+            d = np.sqrt(d)
+            A[j, j] = d
+            for i in range(j + 1, r):
+                acc = A[i, j]
+                for l in range(j):
+                    acc -= A[i, l] * A[j, l]
+                A[i, j] = acc / d
         for i in range(nf):
             b[i] = Pk[free[i]]
         for c in range(rh):
             acc = 0.0
             for i in range(nh):
-                acc += U[i, c] * Pk[held[i]]
+                acc += Tk[held[i], nf + c] * Pk[held[i]]
             b[nf + c] = acc
         for i in range(r):  # L y = b, in place
             acc = b[i]
             for j in range(i):
-                acc -= L[i, j] * b[j]
-            b[i] = acc / L[i, i]
-        for i in range(r - 1, -1, -1):  # L^T y = b, in place
+                acc -= A[i, j] * b[j]
+            b[i] = acc / A[i, i]
+        for i in range(r - 1, -1, -1):  # L^T x = y, in place
             acc = b[i]
             for j in range(i + 1, r):
-                acc -= L[j, i] * b[j]
-            b[i] = acc / L[i, i]
+                acc -= A[j, i] * b[j]
+            b[i] = acc / A[i, i]
         for i in range(nf):
             z[k, free[i]] = b[i]
         for i in range(nh):
             acc = 0.0
             for c in range(rh):
-                acc += U[i, c] * b[nf + c]
+                acc += Tk[held[i], nf + c] * b[nf + c]
             z[k, held[i]] = acc
+    return True
 
 
 def element_axial_forces(structure: InstantaneousStructure, q: FloatArray, z: FloatArray) -> FloatArray:
