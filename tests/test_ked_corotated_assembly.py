@@ -97,6 +97,16 @@ def test_geometric_stiffness_in_body_axes_is_the_global_one_turned(case) -> None
     # and the centrifugal softening from the shared body mass is the one from the turned masses
     soft = centrifugal_softening_along(s, s.body_mass(), rigid.qd[rows])
     _close(soft, centrifugal_softening_along(s, rotate_stack(s, stack, q).M, rigid.qd[rows]), "softening")
+    # added in place into a stack: K + K_geo to round-off (an entry's terms summed in another
+    # order), the softening's one term per entry bit for bit; symmetric still
+    K = s.stacked_states(q, rigid.qd[rows], rigid.qdd[rows], rigid.time[rows], frame="co-rotated").K
+    want_sum = K + got
+    assert geometric_stiffness_along(s, rigid, rows, z, frame="co-rotated", into=K) is K
+    _close(K, want_sum, "K + K_geo")
+    want_sum = K + soft
+    assert centrifugal_softening_along(s, s.body_mass(), rigid.qd[rows], into=K) is K
+    np.testing.assert_array_equal(K, want_sum)
+    assert np.array_equal(K, np.transpose(K, (0, 2, 1)))
 
 
 def test_quasi_static_kernel_is_the_dense_solve(case) -> None:

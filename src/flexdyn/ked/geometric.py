@@ -216,8 +216,10 @@ def geometric_stiffness_along(
     z_static: FloatArray,
     force_scales: FloatArray | None = None,
     frame: Frame = "global",
+    into: FloatArray | None = None,
 ) -> FloatArray:
-    """Geometric stiffness (n_s, n_dof, n_dof) in ``frame`` at the rigid grid samples ``rows``.
+    """Geometric stiffness (n_s, n_dof, n_dof) in ``frame`` at the rigid grid samples ``rows``
+    (co-rotated: added ``into`` a given stack, the elastic stiffness, and that returned).
 
     ``z_static`` (n_s, n_dof): the quasi-static response ``K^-1 P`` at those samples (global
     axes), for the members' axial forces; ``force_scales`` (n_s, n_forces) the external forces'
@@ -229,7 +231,9 @@ def geometric_stiffness_along(
     q, qd, qdd = rigid.q[rows], rigid.qd[rows], rigid.qdd[rows]
     ns, n = len(rows), s.n_dof
     body_axes = frame == "co-rotated"
-    K = np.zeros((ns, n, n))
+    if into is not None and not body_axes:
+        raise ValueError("geometric_stiffness_along: 'into' needs frame='co-rotated' (global axes symmetrise K_geo alone)")
+    K = np.zeros((ns, n, n)) if into is None else into
     # members: consistent geometric stiffness of each element's axial force
     if len(s.el_nodes):
         N = element_axial_forces(s, q, z_static)
@@ -295,10 +299,11 @@ def geometric_stiffness_along(
 
 
 def centrifugal_softening_along(structure: InstantaneousStructure, states: list[StructureState] | FloatArray,
-                                qd: FloatArray) -> FloatArray:
+                                qd: FloatArray, *, into: FloatArray | None = None) -> FloatArray:
     """``-Omega_b^2 M_t`` (n_s, n_dof, n_dof) of each body's translational mass (co-rotated
     coordinates; the mass matrices of ``states``, or those stacked (n_s, n_dof, n_dof), or the
-    one (n_dof, n_dof) of every instant; angular velocities from ``qd`` (n_s, 3 n_bodies))."""
+    one (n_dof, n_dof) of every instant; angular velocities from ``qd`` (n_s, 3 n_bodies));
+    added ``into`` a given (n_s, n_dof, n_dof) stack (C-ordered), and that returned."""
     s = structure
     owner = triple_bodies(s)
     omega = qd[:, 3 * owner + 2]  # (n_s, n_triples)
@@ -306,24 +311,28 @@ def centrifugal_softening_along(structure: InstantaneousStructure, states: list[
     M = np.stack([st.M for st in states]) if isinstance(states, list) else np.ascontiguousarray(states, dtype=np.float64)
     if M.ndim == 2:  # the one mass matrix of every instant (co-rotated, `InstantaneousStructure.body_mass`)
         M = M[None]
-    out = np.empty((len(w), s.n_dof, s.n_dof))
+    out = np.empty((len(w), s.n_dof, s.n_dof)) if into is None else into
+    inertia = np.zeros(s.n_dof)  # the rigid bodies' J on their rotation DOFs, left out
+    inertia[s.rigid_dof + 2] = s.rigid_inertia
     # the mass is block-diagonal per body, so D M D = Omega_b^2 M_b
-    _softening(M, w, np.ascontiguousarray(s.rigid_dof + 2, dtype=np.int64), np.ascontiguousarray(s.rigid_inertia, dtype=np.float64), out)
+    _softening(M, w, inertia, out, into is not None)
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _softening(M: FloatArray, w: FloatArray, rot: NDArray[np.int64], inertia: FloatArray, out: FloatArray) -> None:  # pragma: no cover (compiled)
-    """``out[k] = -(D_k M_t D_k)``, ``M_t = M[k]`` (or ``M[0]`` for every ``k``) less the rigid bodies' ``J`` on their rotation
-    DOFs ``rot``, ``D_k = diag(w[k])``: the products of the broadcast numpy form
-    ``-((w_i M_ij) w_j)``, in one pass without the copy of M."""
+def _softening(M: FloatArray, w: FloatArray, inertia: FloatArray, out: FloatArray, add: bool) -> None:  # pragma: no cover (compiled)
+    """``out[k] = -(D_k M_t D_k)`` (``add``: ``+=``), ``M_t = M[k]`` (or ``M[0]`` for every ``k``)
+    less ``inertia`` (per DOF: the rigid bodies' ``J`` on their rotations, else 0) on the
+    diagonal, ``D_k = diag(w[k])``: the products of the broadcast numpy form ``-((w_i M_ij) w_j)``,
+    in one pass without the copy of M (``M_ii - 0`` is ``M_ii``: the same bits off the rotations)."""
     n_s, n = out.shape[0], out.shape[1]
     for k in range(n_s):
         Mk = M[k] if M.shape[0] > 1 else M[0]  # one M for every instant
         for i in range(n):
             wi = w[k, i]
             for j in range(n):
-                out[k, i, j] = -(wi * Mk[i, j] * w[k, j])
-        for b in range(len(rot)):
-            d = rot[b]
-            out[k, d, d] = -(w[k, d] * (Mk[d, d] - inertia[b]) * w[k, d])
+                v = -(wi * (Mk[i, j] - inertia[i]) * w[k, j]) if i == j else -(wi * Mk[i, j] * w[k, j])
+                if add:
+                    out[k, i, j] += v
+                else:
+                    out[k, i, j] = v

@@ -302,9 +302,12 @@ def prepared_states(
         z_static = quasi_static_stacked(stack.K, stack.T, stack.P, stack.free_dofs)  # the frame's; the member forces want it global
         if frame == "co-rotated":
             z_static = to_global(structure, q, z_static)
-        stack.K += geometric_stiffness_along(structure, rigid, rows, z_static, force_scales, frame=frame)
-        if frame == "co-rotated" and centrifugal:
-            stack.K += centrifugal_softening_along(structure, stack.M, rigid.qd[rows])
+        if frame == "co-rotated":  # symmetric as assembled: added in place
+            geometric_stiffness_along(structure, rigid, rows, z_static, force_scales, frame=frame, into=stack.K)
+            if centrifugal:
+                centrifugal_softening_along(structure, stack.M, rigid.qd[rows], into=stack.K)
+        else:
+            stack.K += geometric_stiffness_along(structure, rigid, rows, z_static, force_scales, frame=frame)
     return stack.as_list()
 
 
