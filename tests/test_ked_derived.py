@@ -232,3 +232,27 @@ def test_the_reduction_by_the_free_dofs_is_the_dense_product() -> None:
         bound = SAFETY * n * EPS * (np.abs(np.transpose(T, (0, 2, 1))) @ np.abs(A) @ np.abs(T))
         assert np.all(np.abs(_reduce(T, A, free) - dense) <= bound), field
     assert stacked([st.M for st in states]).strides[0] == 0  # the shared mass matrix, not copied
+
+
+def test_the_shared_mass_factor_by_blocks_is_the_whole_factor() -> None:
+    """One shared M and the free DOFs: ``L^-1`` by blocks (the constant free block's factor once,
+    the held DOFs' Schur complement per instant) against the whole reduced matrix's
+    `cholesky_inverses`, to the triangular inverse's bound ``n eps cond(L) |L^-1|`` (both are
+    backward-stable factorisations of the same matrix), and ``L^-1 Mr L^-T = I``."""
+    from flexdyn.ked.simulate import _free_dofs, _reduce
+
+    mech = load_mechanism(EXAMPLES / "forging_dds.toml")
+    rigid = solve_rigid_motion(mech, "lifting")
+    states = prepared_states(build_structure(mech, mech.case("lifting"), "all"), rigid, np.arange(0, len(rigid.time), 40))
+    T, M, free = stacked([st.T for st in states]), stacked([st.M for st in states]), _free_dofs(states)
+    assert free is not None and M.strides[0] == 0  # the block path is the one taken
+    Mr = _reduce(T, M)
+    whole, bad = cholesky_inverses(Mr)
+    assert bad is None
+    blocks = mass_factor_inverses(states)
+    r = Mr.shape[1]
+    for li, w, a in zip(blocks, whole, Mr):
+        assert np.all(np.triu(li, 1) == 0.0)
+        cond = np.linalg.cond(a)  # cond(L)^2
+        np.testing.assert_allclose(li, w, rtol=0, atol=SAFETY * r * EPS * np.sqrt(cond) * np.max(np.abs(w)))
+        np.testing.assert_allclose(li @ a @ li.T, np.eye(r), rtol=0, atol=SAFETY * r * EPS * cond)

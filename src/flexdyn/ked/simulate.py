@@ -171,8 +171,35 @@ def static_responses(states: list[StructureState], Kr: FloatArray | None = None)
 
 def mass_factor_inverses(states: list[StructureState]) -> FloatArray:
     """``L^-1`` (n_s, r, r) of the Cholesky factor ``L`` of every state's ``T^T M T``
-    (triangular inverses: lower-triangular exactly)."""
-    return _definite(cholesky_inverses(_reduce(_stack(states, "T"), _stack(states, "M"), _free_dofs(states))), states)
+    (triangular inverses: lower-triangular exactly). Where the states share one ``M`` and give
+    their free DOFs, by blocks (`_shared_mass_factor_inverses`)."""
+    T, M, free = _stack(states, "T"), _stack(states, "M"), _free_dofs(states)
+    if free is not None and M.strides[0] == 0 and len(free) < T.shape[2]:
+        return _shared_mass_factor_inverses(T, M[0], free, states)
+    return _definite(cholesky_inverses(_reduce(T, M, free)), states)
+
+
+def _shared_mass_factor_inverses(T: FloatArray, M: FloatArray, free: NDArray[np.int64], states: list[StructureState]) -> FloatArray:
+    """`mass_factor_inverses` for one shared ``M`` (n, n) and ``T = [E_free, E_held U]``:
+    ``T^T M T = [[M_ff, B], [B^T, U^T M_hh U]]`` (``B = M_fh U``) has the Cholesky factor
+    ``[[L11, 0], [L21, L22]]`` with ``L11`` that of the constant ``M_ff`` (once),
+    ``L21 = (L11^-1 B)^T`` and ``L22`` that of the small Schur complement
+    ``U^T M_hh U - L21 L21^T`` (r - n_free square); its inverse is
+    ``[[L11^-1, 0], [-L22^-1 L21 L11^-1, L22^-1]]``. The same factor as the whole matrix's, by
+    blocks: per instant only the held DOFs' products."""
+    m, (ns, _, r) = len(free), T.shape
+    held, U = _held(T, free)
+    L11i = _definite(cholesky_inverses(np.ascontiguousarray(M[free[:, None], free])[None]), states[:1])[0]
+    L21T = L11i @ (M[free[:, None], held] @ U)  # (ns, m, r - m)
+    L21 = np.transpose(L21T, (0, 2, 1))
+    S = np.transpose(U, (0, 2, 1)) @ M[held[:, None], held] @ U - L21 @ L21T
+    S = 0.5 * (S + np.transpose(S, (0, 2, 1)))
+    L22i = _definite(cholesky_inverses(S), states)
+    Li = np.zeros((ns, r, r))
+    Li[:, :m, :m] = L11i
+    Li[:, m:, m:] = L22i
+    Li[:, m:, :m] = -(L22i @ L21 @ L11i)
+    return Li
 
 
 def natural_modes(states: list[StructureState], Kr: FloatArray | None = None, Linv: FloatArray | None = None
