@@ -129,11 +129,12 @@ class CaseSpec:
 
 
 #: cost of each case (rigid + every KED variant) and of the second opinion, s: the order in which
-#: the pool starts them, longest first (the pieces one after the other in one process, CPU time,
-#: median of 3; main at afb0f0e: the compiled segment loop and the batched outputs, 11:55 UTC,
-#: load ~1.6-2.4). Only the order matters; a piece not listed goes by its duration.
-EXPECTED_COST_S = {"lifting_tau20": 1.47, "lifting_tau50": 2.16, "lifting_tau100": 1.75, "lifting_tau200": 1.58,
-                   "leaning_lowest": 1.18, "leaning_middle": 1.12, "leaning_highest": 1.27, "second_opinion": 0.63}
+#: the pool starts them, longest first (the pieces one after the other in one process, wall time,
+#: median of 3, `benchmarks/forging_study.py`; main at 58f532f: host-DOF self-check levels, the
+#: body-axes assembly, the block mass factors, the compiled kinematics; 14:41 UTC, load ~1). Only
+#: the order matters; a piece not listed goes by its duration.
+EXPECTED_COST_S = {"lifting_tau20": 0.96, "lifting_tau50": 1.40, "lifting_tau100": 1.04, "lifting_tau200": 0.89,
+                   "leaning_lowest": 0.80, "leaning_middle": 0.72, "leaning_highest": 0.82, "second_opinion": 0.19}
 
 
 def _resolution(quick: bool) -> tuple[int, float]:
