@@ -205,9 +205,9 @@ class KedSolver:
         with single_blas_thread(n <= SINGLE_THREAD_LIMIT):
             self._loop(system, seg_t, out_t, bounds, hold, load, progress, Z, V, A, omegas, picked)
         end = (np.asarray(self._end[0], dtype=float), np.asarray(self._end[1], dtype=float))
-        if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(V))) or not np.all(np.isfinite(end)):
-            bad = int(np.argmax(~np.all(np.isfinite(Z), axis=1) | ~np.all(np.isfinite(V), axis=1))) \
-                if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(V))) else len(out_t) - 1
+        bad_rows = ~np.all(np.isfinite(Z), axis=1) | ~np.all(np.isfinite(V), axis=1)
+        if bad_rows.any() or not np.all(np.isfinite(end)):
+            bad = int(np.argmax(bad_rows)) if bad_rows.any() else len(out_t) - 1  # else: the end state
             raise SolverError(f"KED solver '{self.name}' produced non-finite values", time=float(out_t[bad]))
         self.stats.wall_time_s = _time.perf_counter() - start_clock
         omega_arr = np.vstack(omegas) if self.n_freq else np.zeros((n_seg, 0))

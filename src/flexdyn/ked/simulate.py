@@ -364,8 +364,7 @@ def release_instants(cache: dict[str, Any], flexible: str | Sequence[str], *, ge
     flex_key = flexible if isinstance(flexible, str) else tuple(flexible)
     instants = cache.get("instants", {})
     gone = [key for key in instants if key[0] == flex_key and key[2] == geometric]
-    count = sum(len(instants.pop(key)) for key in gone)
-    return count
+    return sum(len(instants.pop(key)) for key in gone)
 
 
 def _geometric_twin(instants: dict[Any, dict[float, dict[str, Any]]], key: tuple[Any, ...]) -> dict[float, dict[str, Any]]:
