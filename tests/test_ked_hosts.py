@@ -18,11 +18,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from flexdyn.errors import ModelError
+from flexdyn.errors import ModelError, SolverError
 from flexdyn.ked.integrate import integrate
 from flexdyn.ked.options import KedOptions
 from flexdyn.ked.simulate import point_deviations, run_ked, run_ked_checked, to_result
-from flexdyn.ked.system import ConstantSystem
+from flexdyn.ked.system import ConstantSystem, SegmentMatrices
 from flexdyn.rigid.simulate import solve_rigid_motion
 from flexdyn.model.mechanism_loader import load_mechanism
 from flexdyn.validation.cases_ked_mechanisms import load_example
@@ -123,3 +123,28 @@ def test_integrate_rows() -> None:
     for bad in ([2, 0], [0, 3], [-1], [[0, 1]]):
         with pytest.raises(ModelError, match="rows must be increasing DOF indices"):
             integrate(ConstantSystem(M=M, K=K, load=P), t, "undeformed", t_eval=t_eval, rows=bad)
+
+
+class _Poisoned:
+    """A system whose load turns non-finite from ``t_bad`` on (built unchecked, as KED's own are)."""
+
+    n_dof = 3
+
+    def __init__(self, t_bad: float, dof: int) -> None:
+        self.t_bad, self.dof = t_bad, dof
+
+    def matrices(self, t: float) -> SegmentMatrices:
+        P = np.zeros(3)
+        if t >= self.t_bad:
+            P[self.dof] = np.nan
+        return SegmentMatrices.unchecked(M=np.eye(3), K=np.diag([4.0, 5.0, 6.0]), P=P)
+
+
+@pytest.mark.parametrize("rows", [None, [0, 2]])
+@pytest.mark.parametrize("solver", ["modal", "newmark"])
+def test_non_finite_outputs_are_an_error_with_or_without_rows(rows: list[int] | None, solver: str) -> None:
+    t = np.linspace(0.0, 1.0, 5)
+    # the poisoned DOF 1 is not among the rows (the products spread its NaN to them, and the end
+    # state is checked as well)
+    with pytest.raises(SolverError, match="produced non-finite values"):
+        integrate(_Poisoned(0.5, 1), t, np.zeros(3), np.zeros(3), solver=solver, rows=rows)
